@@ -1,0 +1,86 @@
+"""Finding and reading the suite's YAML files under ``config/``.
+
+Lookup order for the config folder: the ``GRASP_CONFIG_DIR`` environment variable, the
+repository's ``config/`` (source checkouts and editable installs), then the installed share
+folder ``<prefix>/share/grasp_common/config`` (``colcon build`` installs).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+
+class ConfigError(ValueError):
+    """A configuration file is missing, unreadable or invalid; the message names the field."""
+
+
+def config_dir() -> Path:
+    """Return the folder holding the suite's YAML files."""
+    env = os.environ.get("GRASP_CONFIG_DIR")
+    if env:
+        return Path(env)
+    here = Path(__file__).resolve()
+    for parent in here.parents:
+        candidate = parent / "config"
+        if (candidate / "hand_dlr_hit_ii.yaml").is_file():
+            return candidate
+    share = Path(sys.prefix) / "share" / "grasp_common" / "config"
+    if share.is_dir():
+        return share
+    raise ConfigError("cannot find the config/ folder: set GRASP_CONFIG_DIR to the folder holding hand_dlr_hit_ii.yaml")
+
+
+def resolve(path: str | os.PathLike[str]) -> Path:
+    """Resolve a config file name: absolute or existing paths as given, others inside :func:`config_dir`."""
+    p = Path(path).expanduser()
+    if p.is_absolute() or p.exists():
+        return p
+    return config_dir() / p
+
+
+def load_yaml(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Load a YAML mapping, raising :class:`ConfigError` with the file name on any problem."""
+    p = resolve(path)
+    try:
+        with open(p, encoding="utf-8") as fh:
+            data = yaml.safe_load(fh)
+    except FileNotFoundError:
+        raise ConfigError(f"config file not found: {p}") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{p}: not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{p}: expected a mapping at the top level, got {type(data).__name__}")
+    return data
+
+
+def node_parameters(path: str | os.PathLike[str], node_name: str) -> dict[str, Any]:
+    """Return the ``ros__parameters`` of ``node_name`` (or of ``/**``) in a ROS parameter file.
+
+    Nested mappings are flattened with dots (``gains.kp``), as ROS does.
+    """
+    data = load_yaml(path)
+    section = None
+    for key in (node_name, "/" + node_name.lstrip("/"), "/**"):
+        if key in data:
+            section = data[key]
+            break
+    if not isinstance(section, dict) or "ros__parameters" not in section:
+        raise ConfigError(f"{resolve(path)}: no '{node_name}: ros__parameters:' section")
+    return flatten(section["ros__parameters"])
+
+
+def flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Flatten nested mappings into dotted keys."""
+    out: dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out

@@ -1,0 +1,50 @@
+"""Keep test, benchmark and demo runs of ROS 2 to themselves: loopback discovery, own domain id.
+
+Used by test/conftest.py, bench/run.py and the trial's ``--isolated`` runs. The nodes themselves
+never call this: they respect whatever the user's environment sets.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import tempfile
+from pathlib import Path
+from typing import IO
+
+LOCK_DIR = Path(tempfile.gettempdir()) / "grasp-ros-domains"
+DOMAIN_RANGE = range(1, 102)  # ROS 2's recommended range; 0 is left to users' defaults
+_held: list[IO[str]] = []
+
+
+def reserve_domain() -> int:
+    """Reserve a free ROS domain id for this process, held (by a lock file) until it exits.
+
+    Concurrent test sessions, xdist workers and benchmarks on one machine each get their own
+    domain, so that none answers another's requests.
+    """
+    LOCK_DIR.mkdir(parents=True, exist_ok=True)
+    ids = list(DOMAIN_RANGE)
+    start = os.getpid() % len(ids)
+    for k in range(len(ids)):
+        dom = ids[(start + k) % len(ids)]
+        fh = open(LOCK_DIR / f"{dom}.lock", "w")
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.close()
+            continue
+        _held.append(fh)
+        return dom
+    raise RuntimeError(f"no free ROS domain id in {DOMAIN_RANGE} (lock files in {LOCK_DIR})")
+
+
+def isolate(environ: dict[str, str] | None = None) -> int:
+    """Set loopback discovery, a reserved domain and a log folder in ``environ`` (default: os.environ)."""
+    env = os.environ if environ is None else environ
+    dom = reserve_domain()
+    env["ROS_DOMAIN_ID"] = str(dom)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.pop("ROS_STATIC_PEERS", None)
+    env.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="grasp-roslog-"))
+    return dom

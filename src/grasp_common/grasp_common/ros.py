@@ -1,0 +1,162 @@
+"""rclpy helpers shared by every node of the suite (the only module of grasp_common using rclpy).
+
+- QoS profiles for the hardware topics and latched topics.
+- :func:`declare_from_yaml`: declare a node's parameters with the defaults of its file in config/.
+- :func:`run_node`: a ``main()`` body that spins a node and shuts down cleanly on SIGINT/SIGTERM.
+- Conversions between ``builtin_interfaces/Time`` and integer nanoseconds.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import rclpy
+from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from grasp_common.config import ConfigError, node_parameters, resolve
+
+STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+"""Joint states from the hardware or the backend."""
+
+COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+"""Joint commands (torques) to the hardware or the backend."""
+
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""Last-value topics (markers, scene): late subscribers get the last message."""
+
+NS_PER_S = 1_000_000_000
+
+
+def stamp_to_ns(stamp: Time) -> int:
+    """Convert a ``builtin_interfaces/Time`` to integer nanoseconds."""
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+def ns_to_stamp(ns: int) -> Time:
+    """Convert integer nanoseconds to a ``builtin_interfaces/Time``."""
+    sec, nanosec = divmod(int(ns), NS_PER_S)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def _ros_value(value: Any) -> Any:
+    """Make a YAML value acceptable to ``declare_parameter`` (homogeneous lists of float, etc.)."""
+    if isinstance(value, list):
+        if value and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+            if any(isinstance(v, float) for v in value):
+                return [float(v) for v in value]
+        return value
+    return value
+
+
+def declare_from_yaml(node: Node, default_file: str | os.PathLike[str], *, node_name: str | None = None,
+                      descriptions: dict[str, str] | None = None,
+                      read_only: Sequence[str] = ()) -> dict[str, Any]:
+    """Declare every parameter of ``config/<default_file>`` on ``node``, with the file's values as defaults.
+
+    Values given on the command line (``--ros-args -p``, ``--params-file``) or as
+    ``parameter_overrides`` take precedence, as usual for ``declare_parameter``.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node to declare on.
+    default_file : path
+        ROS parameter file (resolved in config/ when it has no folder).
+    node_name : str, optional
+        Section to read; default: the node's name.
+    descriptions : dict, optional
+        Parameter name to description, shown by ``ros2 param describe``.
+    read_only : sequence of str
+        Names that cannot change at run time.
+
+    Returns
+    -------
+    dict
+        Parameter name to its effective value.
+    """
+    name = node_name or node.get_name()
+    try:
+        defaults = node_parameters(default_file, name)
+    except ConfigError:
+        # A renamed node (``__node:=other``) still reads the section of its original file.
+        defaults = node_parameters(default_file, os.path.splitext(os.path.basename(str(default_file)))[0])
+    descriptions = descriptions or {}
+    values: dict[str, Any] = {}
+    for key, default in defaults.items():
+        desc = ParameterDescriptor(description=descriptions.get(key, f"default from {resolve(default_file).name}"),
+                                   read_only=key in read_only)
+        if node.has_parameter(key):
+            param = node.get_parameter(key)
+        else:
+            param = node.declare_parameter(key, _ros_value(default), desc)
+        values[key] = param.value
+    return values
+
+
+def _print_help(prog: str, description: str, params_file: str | os.PathLike[str] | None, node_name: str) -> None:
+    print(f"usage: {prog} [-h] [--ros-args [-p NAME:=VALUE ...] [--params-file FILE] [-r __node:=NAME]]")
+    if description:
+        print(f"\n{description}")
+    if params_file is not None:
+        path = resolve(params_file)
+        print(f"\nparameters (defaults from {path}):")
+        try:
+            for key, value in node_parameters(path, node_name).items():
+                print(f"  {key} = {value!r}")
+        except ConfigError as exc:
+            print(f"  (cannot read: {exc})")
+
+
+def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None, *,
+             description: str = "", params_file: str | os.PathLike[str] | None = None,
+             node_name: str = "", multithreaded: bool = False) -> int:
+    """Run one node until SIGINT/SIGTERM, then shut down cleanly; return a process exit code.
+
+    Parameters
+    ----------
+    factory : callable
+        Builds the node; called as ``factory(context=ctx)`` (pass it on to ``Node.__init__``).
+    args : sequence of str, optional
+        Command-line arguments (default: ``sys.argv``), including ``--ros-args ...``.
+    description, params_file, node_name : str
+        What ``--help`` prints: a description and the parameters with their defaults.
+    multithreaded : bool
+        Spin on a MultiThreadedExecutor instead of a SingleThreadedExecutor.
+    """
+    argv = list(args) if args is not None else list(sys.argv)
+    own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    if "-h" in own or "--help" in own:
+        _print_help(os.path.basename(argv[0]) if argv else "node", description, params_file, node_name)
+        return 0
+    context = Context()
+    # A non-default context gets no signal handlers unless asked: SIGINT/SIGTERM must end spin().
+    rclpy.init(args=argv, context=context, signal_handler_options=SignalHandlerOptions.ALL)
+    node: Node | None = None
+    executor = (MultiThreadedExecutor(context=context) if multithreaded
+                else SingleThreadedExecutor(context=context))
+    code = 0
+    try:
+        node = factory(context=context)
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ConfigError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        code = 2
+    finally:
+        executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    return code

@@ -1,0 +1,1 @@
+"""Human-inspired cylindrical grasp planner (Cordella et al.): optimization library, node and grasp-plan CLI."""

@@ -1,0 +1,1 @@
+"""The reach-and-grasp trial executive: bringup, the paper's experiment, report, plots and MCAP recording."""

@@ -1,0 +1,1 @@
+"""MIT-Manus arm driver: quintic straight-line reach under Cartesian PD torque control."""

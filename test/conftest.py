@@ -1,0 +1,179 @@
+"""Test harness: DDS on loopback, one ROS domain per test process, ROS fixtures.
+
+- ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` for this process and every subprocess it starts.
+- Each pytest process (the plain session, or each pytest-xdist worker) takes its own
+  ``ROS_DOMAIN_ID``, reserved with a lock file so that concurrent sessions on the machine do not
+  share a domain either (shared domains answer each other's requests).
+- ROS logs go to a temporary folder.
+
+Fixtures: ``ros_context``, ``spin``, ``node_process``, ``ros_env``, ``domain_id``.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from grasp_common.isolation import isolate
+
+ROOT = Path(__file__).resolve().parents[1]
+DOMAIN_ID = isolate()
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+@pytest.fixture(scope="session")
+def domain_id() -> int:
+    """The ROS domain id of this test process."""
+    return DOMAIN_ID
+
+
+@pytest.fixture
+def ros_env() -> dict[str, str]:
+    """Environment for subprocesses: loopback discovery, this process's domain, log folder."""
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(DOMAIN_ID)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+@pytest.fixture
+def ros_context() -> Iterator[Any]:
+    """A fresh, initialized ``rclpy.Context`` on this process's domain, shut down afterwards."""
+    import rclpy
+    from rclpy.context import Context
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN_ID)
+    try:
+        yield ctx
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+class Spinner:
+    """Spins nodes in a background executor thread; :meth:`close` always tears everything down."""
+
+    def __init__(self, context: Any, nodes: tuple[Any, ...], executor_cls: Any = None) -> None:
+        from rclpy.executors import SingleThreadedExecutor
+
+        cls = executor_cls or SingleThreadedExecutor
+        self.executor = cls(context=context)
+        self.nodes = list(nodes)
+        for n in self.nodes:
+            self.executor.add_node(n)
+        self._stop = threading.Event()
+        self.error: BaseException | None = None
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        try:
+            while not self._stop.is_set():
+                self.executor.spin_once(timeout_sec=0.05)
+        except ExternalShutdownException:
+            pass
+        except BaseException as exc:  # surfaced by close()
+            self.error = exc
+
+    def close(self) -> None:
+        self._stop.set()
+        self.thread.join(timeout=10.0)
+        self.executor.shutdown(timeout_sec=2.0)
+        for n in self.nodes:
+            try:
+                n.destroy_node()
+            except Exception:
+                pass
+
+
+@pytest.fixture
+def spin(ros_context: Any) -> Iterator[Callable[..., Spinner]]:
+    """``spin(*nodes, executor_cls=None)`` spins the nodes in a thread until the test ends."""
+    spinners: list[Spinner] = []
+
+    def _spin(*nodes: Any, executor_cls: Any = None) -> Spinner:
+        s = Spinner(ros_context, nodes, executor_cls)
+        spinners.append(s)
+        return s
+
+    try:
+        yield _spin
+    finally:
+        errors = []
+        for s in reversed(spinners):
+            s.close()
+            if s.error is not None:
+                errors.append(s.error)
+        if errors:
+            raise errors[0]
+
+
+class NodeProcess:
+    """A node (or any command) running in a subprocess with the test's ROS environment."""
+
+    def __init__(self, cmd: list[str], env: dict[str, str], log: Path) -> None:
+        self.cmd = cmd
+        self.log_path = log
+        self._log = open(log, "wb")
+        self.proc = subprocess.Popen(cmd, env=env, stdout=self._log, stderr=subprocess.STDOUT,
+                                     start_new_session=True, cwd=str(ROOT))
+
+    def output(self) -> str:
+        if not self._log.closed:
+            self._log.flush()
+        return self.log_path.read_text(errors="replace")
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def stop(self, timeout: float = 10.0) -> int:
+        """SIGINT, then SIGTERM, then SIGKILL; return the exit code."""
+        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+            if self.proc.poll() is not None:
+                break
+            try:
+                os.killpg(self.proc.pid, sig)
+            except ProcessLookupError:
+                break
+            try:
+                self.proc.wait(timeout=wait)
+            except subprocess.TimeoutExpired:
+                continue
+        self._log.close()
+        return self.proc.returncode if self.proc.returncode is not None else -9
+
+
+@pytest.fixture
+def node_process(ros_env: dict[str, str], tmp_path: Path) -> Iterator[Callable[..., NodeProcess]]:
+    """``node_process(cmd...)`` starts a command (console script name, or argv list) in a subprocess.
+
+    A bare console-script name is looked up in the venv's bin folder. Processes are stopped at the
+    end of the test (SIGINT first, as a user would).
+    """
+    procs: list[NodeProcess] = []
+    bindir = Path(sys.executable).parent
+
+    def _start(*cmd: str, env: dict[str, str] | None = None) -> NodeProcess:
+        argv = list(cmd)
+        exe = bindir / argv[0]
+        if exe.exists():
+            argv[0] = str(exe)
+        p = NodeProcess(argv, env or ros_env, tmp_path / f"proc{len(procs)}.log")
+        procs.append(p)
+        return p
+
+    try:
+        yield _start
+    finally:
+        for p in procs:
+            p.stop()

@@ -1,0 +1,127 @@
+"""Every grasp_interfaces type round-trips every field unchanged, in-process and across processes."""
+
+from __future__ import annotations
+
+import random
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+from rclpy.action import ActionClient
+from rclpy.node import Node
+from support.echo_server import ACTIONS, MESSAGES, SERVICES, EchoServer, types
+from support.fill import fill, seed_of
+from support.waiting import wait_for, wait_future
+
+ECHO_SCRIPT = str(Path(__file__).parent / "support" / "echo_server.py")
+SEEDS = (1, 2, 3)
+
+
+def test_interfaces_import_as_documented() -> None:
+    from grasp_interfaces.action import Grasp, Reach
+    from grasp_interfaces.msg import Contact, ContactArray, FingerGrasp
+    from grasp_interfaces.srv import PlanGrasp, SetObject
+
+    assert PlanGrasp.Request().height == 0.0
+    assert Reach.Goal().settle_time == -1.0  # "< 0 = the node's default"
+    assert Grasp.Goal().clamp_to_limits is False
+    assert SetObject.Request().present is True
+    for cls in (Contact, ContactArray, FingerGrasp):
+        assert cls.get_fields_and_field_types()
+
+
+def test_fill_changes_with_seed_and_every_field_is_set() -> None:
+    from grasp_interfaces.srv import PlanGrasp
+
+    a, b = fill(PlanGrasp.Response, 1), fill(PlanGrasp.Response, 2)
+    assert a != b
+    assert fill(PlanGrasp.Response, 1) == a
+    assert seed_of(a) != seed_of(b)
+    default = PlanGrasp.Response()
+    same = [f for f in default.get_fields_and_field_types() if getattr(default, f) == getattr(a, f)]
+    # Only fields whose random value happened to equal the default may agree (booleans: half the time).
+    assert all(isinstance(getattr(a, f), bool) for f in same), same
+
+
+def _roundtrip_all(client_node: Node, run: Any) -> None:
+    """Exercise every type through the echo server; ``run`` makes the executor progress."""
+    srvs, acts, msgs = types()
+    for name, t in srvs.items():
+        cli = client_node.create_client(t, f"/echo/{name}")
+        assert wait_for(lambda c=cli: c.service_is_ready(), 15.0), f"service /echo/{name} never came up"
+        for seed in SEEDS:
+            req = fill(t.Request, random.Random(seed))
+            resp = wait_future(cli.call_async(req), 10.0)
+            assert resp == fill(t.Response, seed_of(req)), f"{name}: response differs from the expected echo"
+    for name, t in acts.items():
+        ac = ActionClient(client_node, t, f"/echo/{name}")
+        assert ac.wait_for_server(timeout_sec=15.0), f"action /echo/{name} never came up"
+        for seed in SEEDS:
+            goal = fill(t.Goal, random.Random(seed))
+            feedback: list[Any] = []
+            handle = wait_future(ac.send_goal_async(goal, feedback_callback=feedback.append), 10.0)
+            assert handle.accepted
+            result = wait_future(handle.get_result_async(), 10.0).result
+            expected_seed = seed_of(goal)
+            assert result == fill(t.Result, expected_seed + 1), f"{name}: result differs"
+            assert wait_for(lambda fb=feedback: len(fb) >= 1, 5.0), f"{name}: no feedback"
+            assert feedback[0].feedback == fill(t.Feedback, expected_seed), f"{name}: feedback differs"
+    for name, t in msgs.items():
+        received: list[Any] = []
+        sub = client_node.create_subscription(t, f"/echo/out/{name}", received.append, 10)
+        pub = client_node.create_publisher(t, f"/echo/in/{name}", 10)
+        assert wait_for(lambda p=pub, s=sub: p.get_subscription_count() > 0 and s.get_publisher_count() > 0, 15.0)
+        sent = [fill(t, random.Random(seed)) for seed in SEEDS]
+        for m in sent:
+            pub.publish(m)
+        count = len(sent)
+        assert wait_for(lambda r=received, n=count: len(r) >= n, 10.0), f"{name}: lost messages"
+        assert received == sent, f"{name}: a message changed on the way"
+
+
+def test_roundtrip_in_process(ros_context: Any, spin: Any) -> None:
+    server = EchoServer(context=ros_context)
+    client = Node("roundtrip_client", context=ros_context)
+    spin(server, client)
+    _roundtrip_all(client, None)
+
+
+def test_roundtrip_in_process_multithreaded(ros_context: Any, spin: Any) -> None:
+    from rclpy.executors import MultiThreadedExecutor
+
+    server = EchoServer(context=ros_context)
+    client = Node("roundtrip_client_mt", context=ros_context)
+    spin(server, client, executor_cls=MultiThreadedExecutor)
+    _roundtrip_all(client, None)
+
+
+def test_roundtrip_across_processes(ros_context: Any, spin: Any, node_process: Any) -> None:
+    proc = node_process(sys.executable, ECHO_SCRIPT)
+    client = Node("roundtrip_client_xp", context=ros_context)
+    spin(client)
+    try:
+        _roundtrip_all(client, None)
+    finally:
+        assert proc.alive(), proc.output()
+    assert proc.stop() == 0, proc.output()
+
+
+def test_echo_server_help_exits_cleanly() -> None:
+    import subprocess
+
+    out = subprocess.run([sys.executable, ECHO_SCRIPT, "--help"], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0
+    assert "usage:" in out.stdout
+
+
+@pytest.mark.parametrize("name", SERVICES + ACTIONS + MESSAGES)
+def test_every_field_documented_with_unit_or_meaning(name: str) -> None:
+    """Each field line of the interface files carries a comment (unit and frame, or meaning)."""
+    root = Path(__file__).resolve().parents[1] / "src" / "grasp_interfaces"
+    path = next(p for p in root.glob(f"*/{name}.*") if p.suffix in (".msg", ".srv", ".action"))
+    for line in path.read_text().splitlines():
+        stripped = line.strip()
+        if not stripped or stripped.startswith("#") or stripped == "---":
+            continue
+        assert "#" in stripped, f"{path.name}: field without a comment: {stripped!r}"
