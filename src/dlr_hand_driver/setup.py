@@ -1,4 +1,3 @@
-
 from setuptools import find_packages, setup
 
 package_name = 'dlr_hand_driver'

@@ -1,0 +1,135 @@
+"""The planner's settings, read from ``config/planner.yaml`` (the node's ROS parameter file).
+
+The node passes its declared parameters (YAML defaults plus overrides) to
+:func:`PlannerConfig.from_parameters`; the CLI and library callers use
+:func:`load_planner_config`. No default number lives in code: it is all in the YAML file.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+from grasp_common.config import ConfigError, node_parameters
+from grasp_common.hand_model import LONG_FINGERS
+
+from grasp_planner.optimizer import SolverOptions
+
+NODE_NAME = "grasp_planner"
+ALPHA_MODES = ("fixed", "free")
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Everything the planner needs besides the hand and the object.
+
+    Attributes
+    ----------
+    hand_file, arm_file, world_frame : str
+    fingers : tuple[str, ...]
+        Fingers of the objective's sum.
+    alpha_mode : {"fixed", "free"}
+    alpha_bounds : tuple[float, float]
+        Allowed alpha, rad.
+    axis_plane_tolerance : float
+        Max angle (rad) of the object's axis out of the palm plane.
+    enforce_limits : bool
+    limit_tolerance : float
+        Rad of slack before an angle counts as a limit violation.
+    solver : SolverOptions
+    """
+
+    hand_file: str
+    arm_file: str
+    world_frame: str
+    fingers: tuple[str, ...]
+    alpha_mode: str
+    alpha_bounds: tuple[float, float]
+    axis_plane_tolerance: float
+    enforce_limits: bool
+    limit_tolerance: float
+    solver: SolverOptions
+
+    @classmethod
+    def from_parameters(cls, params: dict[str, Any], source: str = "parameters") -> PlannerConfig:
+        """Build from a flat parameter mapping (dotted keys ``solver.*``), as ROS declares them.
+
+        Raises
+        ------
+        grasp_common.config.ConfigError
+            Naming the missing or invalid parameter.
+        """
+
+        def get(key: str) -> Any:
+            if key not in params:
+                raise ConfigError(f"{source}: missing parameter '{key}'")
+            return params[key]
+
+        def num(key: str, positive: bool = False) -> float:
+            v = get(key)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ConfigError(f"{source}: parameter '{key}' must be a finite number, got {v!r}")
+            if positive and v <= 0:
+                raise ConfigError(f"{source}: parameter '{key}' must be > 0, got {v!r}")
+            return float(v)
+
+        def integer(key: str) -> int:
+            v = get(key)
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise ConfigError(f"{source}: parameter '{key}' must be an integer, got {v!r}")
+            return int(v)
+
+        raw_fingers = get("fingers")
+        if isinstance(raw_fingers, str):
+            raw_fingers = [raw_fingers]
+        fingers = tuple(str(f) for f in raw_fingers)
+        bad = [f for f in fingers if f not in LONG_FINGERS]
+        if bad or not fingers or len(set(fingers)) != len(fingers):
+            raise ConfigError(
+                f"{source}: parameter 'fingers' must list distinct fingers among {', '.join(LONG_FINGERS)}, got {list(fingers)}"
+            )
+        mode = str(get("alpha_mode"))
+        if mode not in ALPHA_MODES:
+            raise ConfigError(f"{source}: parameter 'alpha_mode' must be 'fixed' or 'free', got {mode!r}")
+        b = get("alpha_bounds_deg")
+        try:  # a list from YAML, an array.array from a ROS double-array parameter
+            lo, hi = (float(x) for x in b)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{source}: parameter 'alpha_bounds_deg' must be [lo, hi] in degrees, got {b!r}") from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and -90.0 < lo <= hi < 90.0):
+            raise ConfigError(f"{source}: parameter 'alpha_bounds_deg' needs -90 < lo <= hi < 90, got {list(b)}")
+        try:
+            solver = SolverOptions(
+                grid_d=integer("solver.grid_d"), grid_alpha=integer("solver.grid_alpha"),
+                n_starts=integer("solver.n_starts"), fd_step_d=num("solver.fd_step_d", True),
+                fd_step_alpha=num("solver.fd_step_alpha", True), xtol_d=num("solver.xtol_d", True),
+                xtol_alpha=num("solver.xtol_alpha", True), max_iter=integer("solver.max_iter"),
+                method=str(get("solver.method")), nm_xatol=num("solver.nm_xatol", True),
+                nm_fatol=num("solver.nm_fatol", True), chunk_points=integer("solver.chunk_points"),
+            )
+        except ValueError as exc:
+            if isinstance(exc, ConfigError):
+                raise
+            raise ConfigError(f"{source}: {exc}") from None
+        enforce = get("enforce_limits")
+        if not isinstance(enforce, bool):
+            raise ConfigError(f"{source}: parameter 'enforce_limits' must be true or false, got {enforce!r}")
+        return cls(
+            hand_file=str(get("hand_file")), arm_file=str(get("arm_file")), world_frame=str(get("world_frame")),
+            fingers=fingers, alpha_mode=mode, alpha_bounds=(math.radians(lo), math.radians(hi)),
+            axis_plane_tolerance=math.radians(num("axis_plane_tolerance_deg")), enforce_limits=enforce,
+            limit_tolerance=math.radians(num("limit_tolerance_deg")), solver=solver,
+        )
+
+
+@lru_cache(maxsize=8)
+def _load(path: str) -> PlannerConfig:
+    return PlannerConfig.from_parameters(node_parameters(path, NODE_NAME), source=path)
+
+
+def load_planner_config(path: str | os.PathLike[str] = "planner.yaml") -> PlannerConfig:
+    """Read the planner's settings from a ROS parameter file (``config/planner.yaml``)."""
+    return _load(str(path))
