@@ -1,0 +1,208 @@
+"""Benchmark: the simulation backend's physics rate and its lockstep real-time factor.
+
+1. Physics steps per second of the whole simulated system alone (arm RK4 + fingers + contact), no
+   ROS: with the object out of reach, and with all four fingers in contact with the paper's object.
+2. Lockstep real-time factor (sim seconds per wall second) of the backend node with two trivial PD
+   responders (:class:`sim_backend.responder.PdResponder`) in the same process over DDS on loopback,
+   1 kHz physics and 500 Hz control, on rclpy's SingleThreadedExecutor and on the experimental
+   EventsExecutor; also with the fingers closing on the object (contact every step), and with the
+   real drivers (manus_driver, dlr_hand_driver, ``trigger: state``) holding still, when importable.
+
+Target (issue 5): lockstep real-time factor >= 4 at 1 kHz physics with 500 Hz control.
+Run: ``.venv/bin/python bench/bench_sim_backend.py [--quick] [--domain N]``. Noisy shared machines:
+compare the rows of one run with each other, not with another run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import fcntl
+import math
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+LOCK_DIR = Path(tempfile.gettempdir()) / "grasp-ros-domains"   # the lock files of test/conftest.py
+MS = 1_000_000
+
+
+def reserve_domain(preferred: int | None) -> tuple[int, Any]:
+    """A ROS domain id that no concurrent test session or benchmark holds."""
+    LOCK_DIR.mkdir(parents=True, exist_ok=True)
+    for dom in [preferred] if preferred is not None else range(100, 0, -1):
+        fh = open(LOCK_DIR / f"{dom}.lock", "w")
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return dom, fh
+        except OSError:
+            fh.close()
+    raise RuntimeError(f"no free ROS domain id (lock files in {LOCK_DIR})")
+
+
+# -- 1. physics alone -------------------------------------------------------------------------
+def physics_rates(sim_seconds: float) -> dict[str, float]:
+    """Steps per second of Simulator.step (2 steps per call, as one lockstep cycle)."""
+    from grasp_common.hand_model import JOINT_NAMES, LONG_FINGERS
+    from sim_backend.simulator import build_simulator, default_parameters
+
+    p = default_parameters()
+    steps = int(sim_seconds * 1000)
+    out: dict[str, float] = {}
+
+    sim = build_simulator(p)                    # arm at its start point: the object is out of reach
+    swing = np.zeros(20)
+    for f in LONG_FINGERS:                      # the fingers open and close, the arm swings a little
+        swing[JOINT_NAMES.index(f"{f}_mcp")] = swing[JOINT_NAMES.index(f"{f}_pip")] = 0.05
+    t0 = time.perf_counter()
+    for k in range(steps // 2):
+        sign = 1.0 if (k // 100) % 2 == 0 else -1.0
+        sim.step(2, (sign * 0.5, -sign * 0.5), sign * swing)
+    out["free"] = steps / (time.perf_counter() - t0)
+    assert not sim.contacts
+
+    sim = build_simulator(p)                    # the paper's case A: the hand at the planned CMC
+    cmc = np.array([-0.1059, -0.1483, -0.0100])
+    sim.reset(sim.arm_model.ik(sim.arm_model.cmc_to_ee(cmc)), sim.hand_q)
+    tau = np.zeros(20)
+    for f in LONG_FINGERS:
+        tau[JOINT_NAMES.index(f"{f}_mcp")] = 0.1
+        tau[JOINT_NAMES.index(f"{f}_pip")] = 0.05
+    sim.step(600, (0.0, 0.0), tau)              # close until every finger touches
+    n_contacts = len(sim.contacts)
+    t0 = time.perf_counter()
+    for _ in range(steps // 2):
+        sim.step(2, (0.0, 0.0), tau)
+    out["contact"] = steps / (time.perf_counter() - t0)
+    out["contacts"] = float(n_contacts)
+    return out
+
+
+# -- 2. lockstep over DDS -----------------------------------------------------------------------
+def lockstep_rtf(domain: int, executor: str, scenario: str, sim_seconds: float) -> tuple[float, str]:
+    """Real-time factor of a lockstep run in one process; returns (rtf, note)."""
+    import rclpy
+    from grasp_common.arm_model import load_arm
+    from grasp_common.hand_model import load_hand
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from sim_backend.node import SimBackendNode
+    from sim_backend.responder import PdResponder
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    nodes: list[Any] = []
+    ex: Any = None
+    try:
+        if executor == "events":
+            from rclpy.experimental import EventsExecutor
+            ex = EventsExecutor(context=ctx)
+        else:
+            ex = SingleThreadedExecutor(context=ctx)
+        overrides = [Parameter("lockstep_resend_timeout", value=0.2)]
+        arm_model, hand = load_arm(), load_hand()
+        if scenario == "contact":
+            o_h = np.array([0.0224 + hand.t[0], hand.y_ref, 0.1087])
+            pos = arm_model.start_cmc + hand.R_WH @ o_h
+            overrides.append(Parameter("object.position", value=[float(v) for v in pos]))
+        sim = SimBackendNode(context=ctx, parameter_overrides=overrides)
+        nodes.append(sim)
+        if scenario == "drivers":
+            from dlr_hand_driver.node import DlrHandDriverNode
+            from manus_driver.node import ManusDriverNode
+            state = [Parameter("trigger", value="state")]
+            nodes += [ManusDriverNode(context=ctx, parameter_overrides=state),
+                      DlrHandDriverNode(context=ctx, parameter_overrides=state)]
+        else:
+            target: Callable[[int], list[float]] | None = None
+            if scenario == "contact":
+                lo, mcp, pip = math.radians(5.0), math.radians(80.0), math.radians(60.0)
+                thumb = [hand.thumb_posture[k] for k in ("abd", "mcp", "pip", "dip")]
+
+                def target(t_ns: int) -> list[float]:
+                    s = min(t_ns / 0.3e9, 1.0)
+                    finger = [0.0, lo + s * (mcp - lo), lo + s * (pip - lo), lo + s * (pip - lo)]
+                    return thumb + finger * 4
+            nodes += [PdResponder("arm_pd", "/manus/joint_states", "/manus/joint_commands", 20.0, 2.0,
+                                  context=ctx),
+                      PdResponder("hand_pd", "/dlr_hand/joint_states", "/dlr_hand/joint_commands", 2.0, 0.05,
+                                  target=target, context=ctx)]
+        for n in nodes:
+            ex.add_node(n)
+        warm = 0.4e9 if scenario == "contact" else 0.2e9
+        deadline = time.monotonic() + 60.0
+        while sim.sim.time_ns < warm and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        w0, s0 = time.perf_counter(), sim.sim.time_ns
+        while sim.sim.time_ns < s0 + sim_seconds * 1e9 and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        w1, s1 = time.perf_counter(), sim.sim.time_ns
+        rtf = (s1 - s0) / 1e9 / (w1 - w0)
+        note = f"{len(sim.sim.contacts)} contacts" if scenario == "contact" else ""
+        if sim.resends:
+            note = (note + "; " if note else "") + f"{sim.resends} resends"
+        return rtf, note
+    finally:
+        if ex is not None:
+            ex.shutdown()
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark and print a markdown table; return 0."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="short runs (about 15 s in all)")
+    ap.add_argument("--domain", type=int, default=None, help="ROS domain id (default: a free one)")
+    args = ap.parse_args(argv)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="grasp-roslog-"))
+    domain, lock = reserve_domain(args.domain)
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    seconds = 1.0 if args.quick else 4.0
+
+    phys = physics_rates(seconds)
+    rows = [
+        ("physics steps/s, arm and fingers moving, object out of reach", f"{phys['free']:,.0f}",
+         f"= real-time factor {phys['free'] / 1000:.0f} at 1 kHz"),
+        (f"physics steps/s, {phys['contacts']:.0f} links in contact (case A grasp)", f"{phys['contact']:,.0f}",
+         f"= real-time factor {phys['contact'] / 1000:.1f} at 1 kHz"),
+    ]
+    runs = [("single", "idle"), ("events", "idle"), ("single", "contact"), ("events", "contact")]
+    try:
+        import dlr_hand_driver.node  # noqa: F401
+        import manus_driver.node  # noqa: F401
+        runs += [("single", "drivers"), ("events", "drivers")]
+    except ImportError as exc:
+        rows.append(("lockstep with the real drivers", "n/a", f"not importable: {exc}"))
+    labels = {"idle": "two PD responders, fingers free", "contact": "two PD responders, fingers closing on the object",
+              "drivers": "manus_driver + dlr_hand_driver (trigger: state, idle)"}
+    execs = {"single": "SingleThreadedExecutor", "events": "EventsExecutor"}
+    for executor, scenario in runs:
+        try:
+            rtf, note = lockstep_rtf(domain, executor, scenario, seconds)
+            target = "target >= 4" if scenario == "idle" else ""
+            rows.append((f"lockstep RTF, {labels[scenario]}, {execs[executor]}", f"{rtf:.2f}",
+                         "; ".join(x for x in (target, note) if x)))
+        except Exception as exc:  # report, do not hide: one failing row must not lose the others
+            rows.append((f"lockstep RTF, {labels[scenario]}, {execs[executor]}", "failed", repr(exc)[:120]))
+    lock.close()
+
+    print(f"\n### sim_backend ({'quick, ' if args.quick else ''}{seconds:g} sim s per row, 1 kHz physics, "
+          f"500 Hz lockstep, ROS domain {domain})\n")
+    print("| measurement | value | note |")
+    print("|---|---|---|")
+    for name, value, note in rows:
+        print(f"| {name} | {value} | {note} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,343 @@
+"""ROS node of the MIT-Manus driver: joint states in, joint torques out, a Reach action server.
+
+Topics (names are parameters): subscribes ``/manus/joint_states`` (``shoulder``, ``elbow``:
+position, velocity), publishes ``/manus/joint_commands`` (effort = torque, N m) and
+``/diagnostics``. Action ``~/reach`` (grasp_interfaces/action/Reach): the target is the hand's
+CMC in the world frame.
+
+Control cycles (``trigger``): ``timer`` runs one cycle every ``1 / control_rate`` s of the node
+clock (sim time when ``use_sim_time`` is set) with the latest state; ``state`` runs one cycle per
+received state with time = its ``header.stamp`` (the simulation backend's lockstep mode; a state
+with the stamp already answered gets the same command again). Either way the command's stamp is
+the stamp of the state it was computed from.
+
+Goals that cannot be run (another goal running, target outside the workspace, line through a
+singularity, invalid numbers, no valid state) are accepted and aborted at once with
+``success = false`` and ``result.message`` saying why: a ROS 2 goal response cannot carry a
+message. The running goal is not affected. A cancel stops the motion smoothly on the line and
+holds there. A stale (``state_timeout``) or invalid state stream commands zero torque, aborts
+the goal and is reported on ``/diagnostics`` until fresh valid states return; the driver then
+holds where the arm is. All the control logic lives in :mod:`manus_driver.reach`.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Point
+from grasp_common.arm_model import load_arm
+from grasp_common.ros import COMMAND_QOS, STATE_QOS, declare_from_yaml, ns_to_stamp, run_node, stamp_to_ns
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action.server import ServerGoalHandle
+from rclpy.node import Node
+from rclpy.task import Future
+from sensor_msgs.msg import JointState
+
+from grasp_interfaces.action import Reach
+from manus_driver.reach import Cycle, Outcome, ReachController, ReachSettings
+
+PARAMS_FILE = "manus_driver.yaml"
+NODE_NAME = "manus_driver"
+
+
+def _point(v: Any) -> Point:
+    return Point(x=float(v[0]), y=float(v[1]), z=float(v[2]) if len(v) > 2 else 0.0)
+
+
+class ManusDriverNode(Node):
+    """The MIT-Manus driver node; see the module docstring. Keyword arguments go to ``Node``."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        p = declare_from_yaml(self, PARAMS_FILE, node_name=NODE_NAME)
+        self.arm = load_arm(p["arm_file"])
+        self.trigger = str(p["trigger"])
+        if self.trigger not in ("timer", "state"):
+            raise ValueError(f"parameter 'trigger' must be 'timer' or 'state', got {self.trigger!r}")
+        for key in ("control_rate", "state_timeout", "diagnostics_rate"):
+            if not (isinstance(p[key], (int, float)) and math.isfinite(p[key]) and p[key] > 0):
+                raise ValueError(f"parameter '{key}' must be a positive number, got {p[key]!r}")
+        if not (isinstance(p["feedback_rate"], (int, float)) and p["feedback_rate"] >= 0):
+            raise ValueError(f"parameter 'feedback_rate' must be >= 0 (0 = every cycle), got {p['feedback_rate']!r}")
+        self.settings = ReachSettings(
+            kp=float(p["kp"]), kd=float(p["kd"]), torque_limits=self.arm.dynamics.torque_limits,
+            default_duration=float(p["default_duration"]), default_settle=float(p["default_settle"]),
+            success_tolerance=float(p["success_tolerance"]), stop_time=float(p["cancel_stop_time"]),
+            law=str(p["time_law"]),  # type: ignore[arg-type]
+        )
+        self.controller = ReachController(self.arm, self.settings)
+        self.world_frame = str(p["world_frame"])
+        self._timeout_ns = round(float(p["state_timeout"]) * 1e9)
+        self._feedback_period_ns = round(1e9 / p["feedback_rate"]) if p["feedback_rate"] > 0 else 0
+        self._names = list(self.arm.joint_names)
+        self._lock = threading.RLock()
+
+        # Latest state (as arrays) and its bookkeeping.
+        self._q = np.zeros(2)
+        self._qd = np.zeros(2)
+        self._state_problem: str | None = "no joint state received yet"
+        self._state_stamp_ns: int | None = None       # stamp of the latest state
+        self._fresh_ns: int | None = None             # node-clock time a new state last arrived
+        self._answered_ns: int | None = None          # state stamp of the last command (state trigger)
+        self._last_command: JointState | None = None
+        self._command_msg = JointState()
+        self._command_msg.name = list(self._names)
+        self._index_cache: tuple[tuple[str, ...], list[int] | None, str | None] = ((), None, "no names")
+        self._fault_reported = False
+        self._stale_checks = 0
+
+        # Goal bookkeeping (the controller holds the goal itself).
+        self._goal_handle: ServerGoalHandle | None = None
+        self._goal_future: Future | None = None
+        self._last_feedback_ns = 0
+        self._last_rejection = ""
+        self._cycles_at_diag = 0
+        self._saturated_at_diag = 0
+        self._diag_ns: int | None = None
+        self._tick_wall_ns: list[int] = []              # steady-clock times of the control cycles (timer)
+
+        self._cmd_pub = self.create_publisher(JointState, str(p["command_topic"]), COMMAND_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, str(p["diagnostics_topic"]), 10)
+        self.create_subscription(JointState, str(p["state_topic"]), self._on_state, STATE_QOS)
+        self._action = ActionServer(self, Reach, "~/reach", execute_callback=self._execute,
+                                    goal_callback=lambda _goal: GoalResponse.ACCEPT,
+                                    cancel_callback=self._on_cancel)
+        if self.trigger == "timer":
+            self._timer = self.create_timer(1.0 / float(p["control_rate"]), self._on_timer)
+        else:   # watchdog only: cycles come with the states
+            self._timer = self.create_timer(float(p["state_timeout"]) / 4.0, self._on_watchdog)
+        self._diag_timer = self.create_timer(1.0 / float(p["diagnostics_rate"]), self._publish_diagnostics)
+        self.get_logger().info(
+            f"manus driver: trigger {self.trigger}, control_rate {p['control_rate']} Hz, kp {self.settings.kp} N/m, "
+            f"kd {self.settings.kd} N s/m, state {p['state_topic']}, commands {p['command_topic']}")
+
+    # ------------------------------------------------------------------ states
+    def _now_ns(self) -> int:
+        return int(self.get_clock().now().nanoseconds)
+
+    def _indices(self, names: list[str]) -> tuple[list[int] | None, str | None]:
+        key = tuple(names)
+        if key != self._index_cache[0]:
+            missing = [n for n in self._names if n not in key]
+            if missing:
+                self._index_cache = (key, None, f"joint state lacks joint(s) {missing} (has {list(key)})")
+            else:
+                self._index_cache = (key, [key.index(n) for n in self._names], None)
+        return self._index_cache[1], self._index_cache[2]
+
+    def _parse(self, msg: JointState) -> str | None:
+        """Store the state's shoulder/elbow position and velocity; return a problem or None."""
+        idx, problem = self._indices(list(msg.name))
+        if idx is None:
+            return problem
+        n = len(msg.name)
+        if len(msg.position) != n or len(msg.velocity) != n:
+            return (f"joint state needs a position and a velocity per name: {n} names, {len(msg.position)} "
+                    f"positions, {len(msg.velocity)} velocities")
+        self._q = np.array([msg.position[i] for i in idx])
+        self._qd = np.array([msg.velocity[i] for i in idx])
+        return None
+
+    def _on_state(self, msg: JointState) -> None:
+        stamp = stamp_to_ns(msg.header.stamp)
+        with self._lock:
+            repeated = stamp != 0 and stamp == self._state_stamp_ns
+            if not repeated:
+                self._fresh_ns = self._now_ns()
+                self._stale_checks = 0
+                self._state_stamp_ns = stamp
+                self._state_problem = self._parse(msg)
+            if self.trigger != "state":
+                return
+            if repeated and self._answered_ns == stamp and self._last_command is not None:
+                self._cmd_pub.publish(self._last_command)   # the backend resent: answer the same
+                return
+            if self._state_problem is not None:
+                cycle = self.controller.set_fault(self._state_problem, stamp)
+                self._warn_fault(self._state_problem)
+            else:
+                cycle = self.controller.step(stamp, self._q, self._qd)
+            self._answered_ns = stamp
+            self._publish(cycle, stamp, stamp)
+
+    def _on_timer(self) -> None:
+        now = self._now_ns()
+        with self._lock:
+            if len(self._tick_wall_ns) < 100_000:
+                self._tick_wall_ns.append(time.perf_counter_ns())
+            problem = self._freshness_problem(now)
+            if problem is not None:
+                cycle = self.controller.set_fault(problem, now)
+                self._warn_fault(problem)
+                self._publish(cycle, now, now)
+                return
+            assert self._state_stamp_ns is not None
+            cycle = self.controller.step(now, self._q, self._qd)
+            self._publish(cycle, self._state_stamp_ns, now)
+
+    def _on_watchdog(self) -> None:
+        now = self._now_ns()
+        with self._lock:
+            problem = self._freshness_problem(now)
+            if problem is None or self._state_stamp_ns is None:
+                return
+            if self.controller.fault is None or self._goal_handle is not None:
+                cycle = self.controller.set_fault(problem, now)
+                self._warn_fault(problem)
+                self._publish(cycle, self._state_stamp_ns, now)
+
+    def _freshness_problem(self, now: int, check: bool = True) -> str | None:
+        """Why the latest state cannot be used now, or None.
+
+        Stale means no new state for ``state_timeout`` at two checks in a row: after a stall of
+        this process its first cycle runs before the queued states are taken, and that alone
+        must not count as a stale stream.
+        """
+        if self._fresh_ns is None:
+            return "no joint state received yet"
+        age = now - self._fresh_ns
+        if age > self._timeout_ns:
+            if check:
+                self._stale_checks += 1
+            if self._stale_checks >= 2 or not check:
+                return (f"joint states stale: none new for {age / 1e9:.3f} s "
+                        f"(state_timeout {self._timeout_ns / 1e9:.3f} s)")
+        return self._state_problem
+
+    def _warn_fault(self, problem: str) -> None:
+        self.get_logger().error(f"commanding zero torque: {problem}", throttle_duration_sec=1.0)
+        if not self._fault_reported:
+            self._fault_reported = True
+            self._publish_diagnostics()
+
+    # ------------------------------------------------------------------ output
+    def _publish(self, cycle: Cycle, stamp_ns: int, now: int) -> None:
+        cmd = self._command_msg          # reused: building a JointState costs more than the control law
+        cmd.header.stamp = ns_to_stamp(stamp_ns)
+        cmd.effort = [float(cycle.tau[0]), float(cycle.tau[1])]
+        self._cmd_pub.publish(cmd)
+        self._last_command = cmd
+        if self._fault_reported and self.controller.fault is None:
+            self._fault_reported = False
+            self.get_logger().info("fault cleared: valid joint states again, holding the arm where it is")
+            self._publish_diagnostics()
+        if bool(cycle.saturated.any()):
+            self.get_logger().warn(f"torque saturated on {[n for n, s in zip(self._names, cycle.saturated, strict=True) if s]} "
+                                   f"(limits {list(self.settings.torque_limits)} N m)", throttle_duration_sec=1.0)
+        handle = self._goal_handle
+        if cycle.feedback is not None and handle is not None and \
+                (now - self._last_feedback_ns >= self._feedback_period_ns or now < self._last_feedback_ns):
+            self._last_feedback_ns = now
+            fb = Reach.Feedback()
+            fb.elapsed = float(cycle.feedback.elapsed)
+            fb.phase = cycle.feedback.phase
+            fb.error = float(cycle.feedback.error)
+            fb.desired = _point(cycle.feedback.desired)
+            fb.position = _point(cycle.feedback.position)
+            handle.publish_feedback(fb)
+        if cycle.outcome is not None and self._goal_future is not None:
+            future, self._goal_future, self._goal_handle = self._goal_future, None, None
+            future.set_result(cycle.outcome)
+
+    # ------------------------------------------------------------------ action
+    def _on_cancel(self, _handle: ServerGoalHandle) -> CancelResponse:
+        with self._lock:
+            self.controller.cancel()
+        return CancelResponse.ACCEPT
+
+    async def _execute(self, handle: ServerGoalHandle) -> Reach.Result:
+        goal = handle.request
+        target = (goal.target.point.x, goal.target.point.y, goal.target.point.z)
+        frame = goal.target.header.frame_id
+        with self._lock:
+            if frame not in ("", self.world_frame):
+                problem: str | None = (f"target frame '{frame}' is not supported: give the CMC in "
+                                       f"'{self.world_frame}'")
+            else:
+                problem = self.controller.submit(target, goal.duration, goal.settle_time,
+                                                 stamp_to_ns(goal.start_time))
+            if problem is None:
+                future: Future = Future()
+                self._goal_handle, self._goal_future = handle, future
+                self._last_feedback_ns = 0
+        if problem is not None:
+            self._last_rejection = problem
+            self.get_logger().warn(f"reach goal refused: {problem}")
+            handle.abort()
+            return Reach.Result(success=False, message=f"refused: {problem}", final_error=math.nan,
+                                max_error=math.nan)
+        self.get_logger().info(f"reach goal accepted: CMC target ({target[0]:.4f}, {target[1]:.4f}) m")
+        outcome: Outcome = await future
+        result = Reach.Result(
+            success=outcome.success, message=outcome.message, final_error=outcome.final_error,
+            max_error=outcome.max_error, start_position=_point(outcome.start_position),
+            final_position=_point(outcome.final_position), saturated=outcome.saturated, elapsed=outcome.elapsed)
+        if outcome.status == "succeeded":
+            handle.succeed()
+        elif outcome.status == "canceled" and handle.is_cancel_requested:
+            handle.canceled()
+        else:
+            handle.abort()
+        self.get_logger().info(f"reach goal {outcome.status}: {outcome.message}")
+        return result
+
+    # ------------------------------------------------------------------ diagnostics
+    def _publish_diagnostics(self) -> None:
+        now = self._now_ns()
+        with self._lock:
+            ctl = self.controller
+            fault = ctl.fault
+            if fault is None and self._fresh_ns is not None and now - self._fresh_ns > self._timeout_ns:
+                fault = self._freshness_problem(now, check=False)
+            cycles = ctl.cycles - self._cycles_at_diag
+            saturated = ctl.saturated_cycles - self._saturated_at_diag
+            period = (now - self._diag_ns) / 1e9 if self._diag_ns is not None and now > self._diag_ns else 0.0
+            self._cycles_at_diag, self._saturated_at_diag, self._diag_ns = ctl.cycles, ctl.saturated_cycles, now
+            ticks = np.diff(np.asarray(self._tick_wall_ns[-100_000:], dtype=np.int64)) / 1e6
+            self._tick_wall_ns = self._tick_wall_ns[-1:]
+            status = DiagnosticStatus(name=f"{self.get_name()}: control", hardware_id="mit_manus")
+            if fault is not None:
+                status.level = DiagnosticStatus.ERROR
+                status.message = f"zero torque: {fault}"
+            elif saturated:
+                status.level = DiagnosticStatus.WARN
+                status.message = f"torque saturated in {saturated} cycles"
+            else:
+                status.level = DiagnosticStatus.OK
+                status.message = ctl.phase
+            pos = ctl.position
+            values = {
+                "phase": ctl.phase,
+                "trigger": self.trigger,
+                "cycle_rate_hz": f"{cycles / period:.1f}" if period > 0 else "nan",
+                "saturated_cycles": str(saturated),
+                "timer_period_ms_p50_p99_max": (
+                    f"{np.percentile(ticks, 50):.3f} {np.percentile(ticks, 99):.3f} {ticks.max():.3f}"
+                    if ticks.size else "n/a"),
+                "saturated_cycles_total": str(ctl.saturated_cycles),
+                "faults_total": str(ctl.faults),
+                "tracking_error_m": f"{ctl.last_error:.6f}",
+                "torque_nm": str([round(float(t), 4) for t in ctl.last_tau]),
+                "state_age_s": f"{(now - self._fresh_ns) / 1e9:.3f}" if self._fresh_ns is not None else "inf",
+                "cmc_m": str([round(float(v), 5) for v in self.arm.ee_to_cmc(pos)]) if pos is not None else "[]",
+                "last_refusal": self._last_rejection,
+            }
+            status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+            msg = DiagnosticArray(status=[status])
+            msg.header.stamp = ns_to_stamp(now)
+        self._diag_pub.publish(msg)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console entry point ``manus_driver_node``."""
+    return run_node(ManusDriverNode, args, description="MIT-Manus arm driver (Reach action, Cartesian PD).",
+                    params_file=PARAMS_FILE, node_name=NODE_NAME)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

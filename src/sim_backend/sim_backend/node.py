@@ -1,0 +1,526 @@
+"""ROS 2 node of the simulation backend: it stands in for the MIT-Manus and the DLR-HIT-Hand II.
+
+Interfaces (names are parameters, see ``config/sim_backend.yaml``):
+
+- publishes ``/manus/joint_states`` and ``/dlr_hand/joint_states`` (sensor_msgs/JointState:
+  position, velocity, effort = applied torque; ``header.stamp`` = simulated time of the content)
+  and ``/clock`` (rosgraph_msgs/Clock) with every state publication;
+- subscribes ``/manus/joint_commands`` and ``/dlr_hand/joint_commands`` (sensor_msgs/JointState,
+  ``effort`` in N m by name; ``header.stamp`` = the stamp of the state the command answers);
+  malformed commands are ignored with a throttled warning, stale ones mean zero torque
+  (:mod:`sim_backend.commands`);
+- serves ``~/set_object`` (grasp_interfaces/srv/SetObject): place or remove the cylinder (the same
+  as setting the ``object.*`` parameters, which it updates);
+- publishes ``~/contacts`` (grasp_interfaces/msg/ContactArray) at ``contact_rate`` (sim time),
+  ``~/scene_markers`` (visualization_msgs/MarkerArray, transient local: the cylinder and the
+  contacts) at ``marker_rate`` and on every scene change, and ``/diagnostics`` at
+  ``diagnostics_rate`` (wall time).
+
+Clock modes (``clock_mode``): ``lockstep`` (the protocol of :mod:`sim_backend.timing`: after
+publishing the states of time t the node waits for every participant's command stamped >= t,
+then integrates ``physics_rate / state_rate`` steps; bit-identical runs) and ``realtime`` (physics
+on a steady wall timer, states at ``arm_state_rate`` / ``hand_state_rate``). The node's own timers
+always run on the steady clock, whatever ``use_sim_time`` says: it is the source of sim time.
+
+Fault injection (``fault_*`` parameters, settable at run time): :mod:`sim_backend.faults`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Point
+from grasp_common.ros import COMMAND_QOS, LATCHED_QOS, STATE_QOS, declare_from_yaml, ns_to_stamp, run_node, stamp_to_ns
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import Marker, MarkerArray
+
+from grasp_interfaces.msg import Contact as ContactMsg
+from grasp_interfaces.msg import ContactArray
+from grasp_interfaces.srv import SetObject
+from sim_backend.commands import CommandBuffer, timeout_to_ns
+from sim_backend.faults import FaultInjector, FaultSettings
+from sim_backend.simulator import NS_PER_S, JointSnapshot, build_simulator, cylinder_from_parameters, step_period_ns
+from sim_backend.timing import LockstepGate, RealtimePacer
+
+PARAMS_FILE = "sim_backend.yaml"
+NODE_NAME = "sim_backend"
+STREAMS = ("arm", "hand")
+
+RUNTIME_PARAMS = frozenset({
+    "lockstep_resend_timeout", "command_timeout",
+    "object.present", "object.position", "object.orientation", "object.radius", "object.height",
+    "fault_drop_arm_state", "fault_drop_hand_state", "fault_freeze_arm_state", "fault_freeze_hand_state",
+    "fault_delay_arm_state", "fault_delay_hand_state", "fault_noise_position_std", "fault_noise_velocity_std",
+    "fault_noise_seed",
+})
+_THROTTLE = 2.0  # s between repeated warnings of one kind
+
+
+def _fault_settings(p: dict[str, Any], stream: str) -> FaultSettings:
+    delay = float(p[f"fault_delay_{stream}_state"])
+    if not (math.isfinite(delay) and 0.0 <= delay <= 10.0):
+        raise ValueError(f"fault_delay_{stream}_state must be in [0, 10] s, got {delay}")
+    return FaultSettings(
+        drop=bool(p[f"fault_drop_{stream}_state"]),
+        freeze=bool(p[f"fault_freeze_{stream}_state"]),
+        delay_ns=int(round(delay * NS_PER_S)),
+        noise_position_std=float(p["fault_noise_position_std"]),
+        noise_velocity_std=float(p["fault_noise_velocity_std"]),
+    )
+
+
+class SimBackendNode(Node):
+    """The simulated MIT-Manus + DLR-HIT-Hand II on the hardware topics (see the module docstring)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        p = declare_from_yaml(self, PARAMS_FILE)
+        self._params = p
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+
+        # -- the simulator (models from arm_file and hand_file) --------------------------------
+        self.sim = build_simulator(p)
+        self.frame_id = str(p["frame_id"])
+
+        # -- time -----------------------------------------------------------------------------
+        self.clock_mode = str(p["clock_mode"])
+        if self.clock_mode not in ("lockstep", "realtime"):
+            raise ValueError(f"clock_mode must be 'lockstep' or 'realtime', got {self.clock_mode!r}")
+        step_ns = self.sim.step_ns
+        self._cycle_steps = self._steps_per(float(p["state_rate"]), "state_rate")
+        self._pub_steps = {"arm": self._steps_per(float(p["arm_state_rate"]), "arm_state_rate"),
+                           "hand": self._steps_per(float(p["hand_state_rate"]), "hand_state_rate")}
+        wait_for = [str(s) for s in p["lockstep_wait_for"] if str(s)]
+        unknown = [s for s in wait_for if s not in STREAMS]
+        if unknown:
+            raise ValueError(f"lockstep_wait_for: unknown stream(s) {unknown}; expected a subset of {list(STREAMS)}")
+        self.gate = LockstepGate(wait_for)
+        self._resend_ns = timeout_to_ns(float(p["lockstep_resend_timeout"]), "lockstep_resend_timeout")
+        self._startup_resend_ns = timeout_to_ns(float(p["lockstep_startup_resend_period"]),
+                                                "lockstep_startup_resend_period")
+        cmd_timeout = timeout_to_ns(float(p["command_timeout"]), "command_timeout")
+        self.pacer = RealtimePacer(step_ns, int(p["realtime_max_catchup_steps"]))
+
+        # -- commands, faults -------------------------------------------------------------------
+        self.commands = {"arm": CommandBuffer(self.sim.arm_joint_names, cmd_timeout),
+                         "hand": CommandBuffer(self.sim.hand_joint_names, cmd_timeout)}
+        seed = int(p["fault_noise_seed"])
+        self.faults = {s: FaultInjector(_fault_settings(p, s), seed + k) for k, s in enumerate(STREAMS)}
+
+        # -- ROS interfaces ---------------------------------------------------------------------
+        topics = {k: str(p[f"topics.{k}"]) for k in ("arm_state", "arm_command", "hand_state", "hand_command",
+                                                    "clock", "diagnostics")}
+        # A new subscriber of a state topic, or a new publisher of a command topic, gets the current
+        # lockstep state again at once (the first publication is often lost before discovery).
+        self._state_pub = {s: self.create_publisher(JointState, topics[f"{s}_state"], STATE_QOS,
+                                                    event_callbacks=PublisherEventCallbacks(matched=self._on_matched))
+                           for s in STREAMS}
+        self._clock_pub = self.create_publisher(ClockMsg, topics["clock"], STATE_QOS)
+        self._contacts_pub = self.create_publisher(ContactArray, "~/contacts", 10)
+        self._markers_pub = self.create_publisher(MarkerArray, "~/scene_markers", LATCHED_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, topics["diagnostics"], 10)
+        self._command_topics = {"arm": topics["arm_command"], "hand": topics["hand_command"]}
+        self._msgs = {s: JointState() for s in STREAMS}
+        self._msgs["arm"].name = list(self.sim.arm_joint_names)
+        self._msgs["hand"].name = list(self.sim.hand_joint_names)
+        self._clock_msg = ClockMsg()
+        self._subs = [
+            self.create_subscription(JointState, topics[f"{s}_command"], self._command_cb(s), COMMAND_QOS,
+                                     event_callbacks=SubscriptionEventCallbacks(matched=self._on_matched))
+            for s in STREAMS]
+        self._srv = self.create_service(SetObject, "~/set_object", self._on_set_object)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+
+        # -- bookkeeping --------------------------------------------------------------------------
+        self._contact_steps = self._rate_steps(float(p["contact_rate"]), "contact_rate")
+        self._marker_steps = self._rate_steps(float(p["marker_rate"]), "marker_rate")
+        self._next_pub = {"arm": 0, "hand": 0}
+        self._next_contact = 0
+        self._next_marker = 0
+        self._cycle_wall_ns = 0
+        self._warn_wall_ns = 0
+        self._last_published: dict[str, JointState | None] = {"arm": None, "hand": None}
+        self.resends = 0
+        self.cycles = 0
+        self._diag_wall_ns = self._steady.now().nanoseconds
+        self._diag_sim_ns = 0
+        self._warned: dict[str, int] = {}
+
+        rate = float(p["diagnostics_rate"])
+        if rate > 0.0:
+            self._diag_timer = self.create_timer(1.0 / rate, self.publish_diagnostics, clock=self._steady)
+        self._publish_markers()
+        if self.clock_mode == "lockstep":
+            self._idle_timer = self.create_timer(self._cycle_steps * step_ns / NS_PER_S, self._on_idle,
+                                                 clock=self._steady, autostart=False)
+            period = min(self._resend_ns / 4.0, float(self._startup_resend_ns)) / NS_PER_S
+            self._resend_timer = self.create_timer(max(period, 0.001), self._on_resend_check, clock=self._steady)
+            self._publish_cycle()
+        else:
+            period = min(self._pub_steps.values()) * step_ns / NS_PER_S
+            self._rt_timer = self.create_timer(period, self._on_realtime_tick, clock=self._steady)
+            # The pacer anchors sim time to the wall clock at the first tick (when spinning begins).
+            self._publish_due(force=True)
+        rate = self.sim.step_ns
+        self.get_logger().info(
+            f"sim backend: clock_mode {self.clock_mode}, physics {NS_PER_S // rate} Hz, "
+            + (f"states every {self._cycle_steps} steps, waiting for {list(self.gate.wait_for)}"
+               if self.clock_mode == "lockstep" else
+               f"arm states every {self._pub_steps['arm']} steps, hand states every {self._pub_steps['hand']}")
+            + f", object {'present' if self.sim.cylinder.present else 'absent'}")
+
+    # ------------------------------------------------------------------ helpers
+    def _steps_per(self, rate: float, name: str) -> int:
+        period = step_period_ns(rate, name)
+        if period % self.sim.step_ns:
+            raise ValueError(f"{name} = {rate} Hz must divide physics_rate = {NS_PER_S // self.sim.step_ns} Hz")
+        return period // self.sim.step_ns
+
+    def _rate_steps(self, rate: float, name: str) -> int:
+        if not (math.isfinite(rate) and rate > 0.0):
+            raise ValueError(f"{name} must be > 0 Hz, got {rate}")
+        return max(1, int(round(NS_PER_S / rate / self.sim.step_ns)))
+
+    def _warn(self, key: str, text: str) -> None:
+        """A warning throttled per ``key`` (rclpy's throttling is per call site, and this is one site)."""
+        now = self._steady.now().nanoseconds
+        if now - self._warned.get(key, -(1 << 62)) >= _THROTTLE * NS_PER_S:
+            self._warned[key] = now
+            self.get_logger().warning(text)
+
+    # ------------------------------------------------------------------ publishing
+    def _fill(self, stream: str, snap: JointSnapshot | None) -> JointState | None:
+        """The message to publish for ``stream`` now (fault injection applied), or None."""
+        injector = self.faults[stream]
+        if snap is None:
+            if stream == "arm":
+                snap = self.sim.arm_snapshot()
+            else:
+                snap = self.sim.hand_snapshot()
+        snap = injector.process(snap)
+        if snap is None:
+            return None
+        msg = self._msgs[stream]
+        msg.header.stamp = ns_to_stamp(snap.stamp_ns)
+        msg.position = snap.position
+        msg.velocity = snap.velocity
+        msg.effort = snap.effort
+        return msg
+
+    def _publish_states(self, streams: tuple[str, ...]) -> dict[str, int | None]:
+        published: dict[str, int | None] = {}
+        now = self.sim.time_ns
+        for s in streams:
+            snap: JointSnapshot | None = None
+            if s == "hand":
+                pos, vel, eff = self.sim.hand_arrays()
+                snap = JointSnapshot(now, pos.tolist(), vel.tolist(), eff.tolist())  # type: ignore[arg-type]
+            msg = self._fill(s, snap)
+            if msg is None:
+                published[s] = None
+                self._last_published[s] = None
+                continue
+            self._state_pub[s].publish(msg)
+            self._last_published[s] = msg
+            published[s] = stamp_to_ns(msg.header.stamp)
+        self._clock_msg.clock = ns_to_stamp(now)
+        self._clock_pub.publish(self._clock_msg)
+        self._publish_side_outputs()
+        return published
+
+    def _publish_side_outputs(self) -> None:
+        steps = self.sim.steps
+        if steps >= self._next_contact:
+            self._next_contact = steps + self._contact_steps
+            self._publish_contacts()
+        if steps >= self._next_marker:
+            self._next_marker = steps + self._marker_steps
+            self._publish_markers()
+
+    def _publish_contacts(self) -> None:
+        msg = ContactArray()
+        msg.header.stamp = ns_to_stamp(self.sim.time_ns)
+        msg.header.frame_id = self.frame_id
+        for c in self.sim.contacts:
+            p = self.sim.to_world(c.point_h)
+            msg.contacts.append(ContactMsg(finger=c.finger, link=c.link, joint=c.joint,
+                                           point=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
+                                           normal_force=float(c.normal_force), penetration=float(c.penetration)))
+        self._contacts_pub.publish(msg)
+
+    def _publish_markers(self) -> None:
+        stamp = ns_to_stamp(self.sim.time_ns)
+        arr = MarkerArray()
+        cyl = self.sim.cylinder
+        m = Marker()
+        m.header.stamp = stamp
+        m.header.frame_id = self.frame_id
+        m.ns = "object"
+        m.id = 0
+        if cyl.present:
+            m.type = Marker.CYLINDER
+            m.action = Marker.ADD
+            m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in cyl.position)
+            q = np.asarray(cyl.quaternion, dtype=float)
+            q = q / np.linalg.norm(q)
+            m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w = (
+                float(v) for v in q)
+            m.scale.x = m.scale.y = 2.0 * float(cyl.radius)
+            m.scale.z = float(cyl.height)
+            m.color.r, m.color.g, m.color.b, m.color.a = 0.2, 0.5, 0.9, 0.6
+        # Clear first (RViz versions differ on whether DELETEALL honours ns), then add everything.
+        clear = Marker()
+        clear.header = m.header
+        clear.ns = "contacts"
+        clear.action = Marker.DELETEALL
+        arr.markers.append(clear)
+        if not cyl.present:
+            m.action = Marker.DELETE
+        arr.markers.append(m)
+        for i, c in enumerate(self.sim.contacts):
+            p = self.sim.to_world(c.point_h)
+            cm = Marker()
+            cm.header = m.header
+            cm.ns = "contacts"
+            cm.id = i
+            cm.type = Marker.SPHERE
+            cm.action = Marker.ADD
+            cm.pose.position.x, cm.pose.position.y, cm.pose.position.z = float(p[0]), float(p[1]), float(p[2])
+            cm.pose.orientation.w = 1.0
+            size = 0.004 + 0.002 * min(float(c.normal_force), 5.0)
+            cm.scale.x = cm.scale.y = cm.scale.z = size
+            cm.color.r, cm.color.g, cm.color.b, cm.color.a = 1.0, 0.2, 0.1, 0.9
+            arr.markers.append(cm)
+        self._markers_pub.publish(arr)
+
+    # ------------------------------------------------------------------ lockstep
+    def _publish_cycle(self) -> None:
+        """Publish the states of the current time and start waiting for the participants' answers."""
+        published = self._publish_states(STREAMS)
+        self.gate.begin(published)
+        self._cycle_wall_ns = self._warn_wall_ns = self._steady.now().nanoseconds
+        self.cycles += 1
+        if self.gate.awaited:
+            if not self._idle_timer.is_canceled():
+                self._idle_timer.cancel()
+        elif self._idle_timer.is_canceled():
+            self._idle_timer.reset()
+
+    def _advance(self) -> None:
+        now = self.sim.time_ns
+        self.sim.step(self._cycle_steps, self.commands["arm"].torque(now), self.commands["hand"].torque(now))
+        self._publish_cycle()
+
+    def _on_idle(self) -> None:
+        """Lockstep with nobody to wait for: advance at the wall clock's pace."""
+        if not self.gate.awaited:
+            self._advance()
+
+    def _republish(self) -> None:
+        """Send the current cycle's states (same stamps) and /clock again."""
+        for s in STREAMS:
+            msg = self._last_published[s]
+            if msg is not None:
+                self._state_pub[s].publish(msg)
+        self._clock_pub.publish(self._clock_msg)
+        self._cycle_wall_ns = self._steady.now().nanoseconds
+
+    def _on_matched(self, info: Any) -> None:
+        if self.clock_mode == "lockstep" and info.current_count_change > 0 and not self.gate.ready:
+            self._republish()
+
+    def _on_resend_check(self) -> None:
+        if not self.gate.awaited or self.gate.ready:
+            return
+        now = self._steady.now().nanoseconds
+        if self.sim.steps == 0:
+            # Start-up: the first states are often lost before discovery completes; repeat them
+            # often until every participant has answered once, and warn at the usual timeout.
+            if now - self._cycle_wall_ns >= self._startup_resend_ns:
+                self._republish()
+            if now - self._warn_wall_ns < self._resend_ns:
+                return
+        elif now - self._cycle_wall_ns < self._resend_ns:
+            return
+        else:
+            self._republish()
+        self._warn_wall_ns = now
+        self.resends += 1
+        self._warn("lockstep", f"lockstep: no answer at sim time {self.sim.time_ns / NS_PER_S:.3f} s from "
+                   f"{', '.join(self._command_topics[s] for s in self.gate.pending)} within "
+                   f"{self._resend_ns / NS_PER_S:g} s; republished the same states")
+
+    # ------------------------------------------------------------------ realtime
+    def _on_realtime_tick(self) -> None:
+        n, slipped = self.pacer.due(self._steady.now().nanoseconds, self.sim.steps)
+        if slipped:
+            self._warn("realtime", f"realtime: the machine cannot keep up; sim time slipped {self.pacer.slipped_ns / 1e6:.1f} ms "
+                       "behind wall time so far")
+        # Integrate up to each publication instant in turn, so that every state lies on its stream's
+        # grid (several per tick when catching up), each with the torques fresh at its start.
+        while n > 0:
+            k = min(n, min(self._next_pub.values()) - self.sim.steps)
+            if k > 0:
+                now = self.sim.time_ns
+                self.sim.step(k, self.commands["arm"].torque(now), self.commands["hand"].torque(now))
+                n -= k
+            self._publish_due()
+
+    def _publish_due(self, force: bool = False) -> None:
+        steps = self.sim.steps
+        due = tuple(s for s in STREAMS if force or steps >= self._next_pub[s])
+        if not due:
+            return
+        for s in due:
+            k = self._pub_steps[s]
+            self._next_pub[s] = (steps // k + 1) * k
+        self._publish_states(due)
+
+    # ------------------------------------------------------------------ commands
+    def _command_cb(self, stream: str) -> Callable[[JointState], None]:
+        buffer = self.commands[stream]
+        topic = self._command_topics[stream]
+        lockstep = self.clock_mode == "lockstep"
+        gate = self.gate
+
+        def callback(msg: JointState) -> None:
+            stamp = stamp_to_ns(msg.header.stamp)
+            if lockstep:
+                req = gate.required_stamp(stream)
+                if req is not None and stamp < req:
+                    return  # an answer to an earlier state (e.g. after a resend): superseded
+            error = buffer.offer(msg.name, msg.effort, stamp, self.sim.time_ns)
+            if error is not None:
+                self._warn(f"malformed {stream}", f"ignored a malformed command on {topic}: {error}")
+            if lockstep and gate.answer(stream, stamp) and gate.ready:
+                self._advance()
+
+        return callback
+
+    # ------------------------------------------------------------------ scene
+    def _on_set_object(self, request: SetObject.Request, response: SetObject.Response) -> SetObject.Response:
+        frame = request.pose.header.frame_id
+        if frame not in ("", self.frame_id):
+            response.success = False
+            response.message = f"object pose must be in frame '{self.frame_id}' (or empty), got '{frame}'"
+            return response
+        pos = request.pose.pose.position
+        ori = request.pose.pose.orientation
+        params = [
+            Parameter("object.present", value=bool(request.present)),
+            Parameter("object.position", value=[float(pos.x), float(pos.y), float(pos.z)]),
+            Parameter("object.orientation", value=[float(ori.x), float(ori.y), float(ori.z), float(ori.w)]),
+            Parameter("object.radius", value=float(request.radius)),
+            Parameter("object.height", value=float(request.height)),
+        ]
+        result = self.set_parameters_atomically(params)
+        response.success = bool(result.successful)
+        response.message = ("object removed" if not request.present else
+                            f"cylinder r = {request.radius:g} m, h = {request.height:g} m at "
+                            f"({pos.x:g}, {pos.y:g}, {pos.z:g})") if result.successful else result.reason
+        return response
+
+    # ------------------------------------------------------------------ parameters
+    def _merged(self, params: list[Parameter]) -> dict[str, Any]:
+        merged = dict(self._params)
+        for prm in params:
+            merged[prm.name] = prm.value
+        return merged
+
+    def _validate_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        if not hasattr(self, "sim"):
+            return SetParametersResult(successful=True)  # declarations during construction
+        fixed = [prm.name for prm in params if prm.name in self._params and prm.name not in RUNTIME_PARAMS]
+        if fixed:
+            return SetParametersResult(successful=False,
+                                       reason=f"cannot change {', '.join(fixed)} at run time (restart the node)")
+        merged = self._merged(params)
+        try:
+            cylinder_from_parameters(merged)
+            for s in STREAMS:
+                _fault_settings(merged, s)
+            timeout_to_ns(float(merged["command_timeout"]), "command_timeout")
+            timeout_to_ns(float(merged["lockstep_resend_timeout"]), "lockstep_resend_timeout")
+            int(merged["fault_noise_seed"])
+        except (ValueError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, params: list[Parameter]) -> None:
+        if not hasattr(self, "sim"):
+            return
+        names = {prm.name for prm in params if prm.name in self._params}
+        self._params = self._merged(params)
+        p = self._params
+        if names & {n for n in RUNTIME_PARAMS if n.startswith("object.")}:
+            self.sim.set_cylinder(cylinder_from_parameters(p))
+            self._publish_markers()
+            self.get_logger().info(f"scene: {self.sim.cylinder}")
+        if "fault_noise_seed" in names:
+            self.faults = {s: FaultInjector(self.faults[s].settings, int(p["fault_noise_seed"]) + k)
+                           for k, s in enumerate(STREAMS)}
+        if any(n.startswith("fault_") for n in names):
+            for s in STREAMS:
+                self.faults[s].configure(_fault_settings(p, s))
+            active = {s: self.faults[s].settings for s in STREAMS if self.faults[s].active}
+            self.get_logger().warning(f"fault injection: {active or 'off'}")
+        if "command_timeout" in names:
+            ns = timeout_to_ns(float(p["command_timeout"]))
+            for b in self.commands.values():
+                b.timeout_ns = ns
+        if "lockstep_resend_timeout" in names:
+            self._resend_ns = timeout_to_ns(float(p["lockstep_resend_timeout"]))
+
+    # ------------------------------------------------------------------ diagnostics
+    def publish_diagnostics(self) -> None:
+        """Publish one DiagnosticArray with the backend's status."""
+        wall = self._steady.now().nanoseconds
+        sim_ns = self.sim.time_ns
+        dw = wall - self._diag_wall_ns
+        rtf = (sim_ns - self._diag_sim_ns) / dw if dw > 0 else 0.0
+        self._diag_wall_ns, self._diag_sim_ns = wall, sim_ns
+        status = DiagnosticStatus(name="sim_backend: simulation", hardware_id="sim_backend")
+        stale = [s for s in STREAMS if not self.commands[s].is_fresh(sim_ns)]
+        faults = [s for s in STREAMS if self.faults[s].active]
+        waiting = self.gate.pending if self.clock_mode == "lockstep" else []
+        status.level = DiagnosticStatus.WARN if (faults or stale) else DiagnosticStatus.OK
+        status.message = ("fault injection on " + ", ".join(faults) if faults else
+                          ("no fresh command on " + ", ".join(self._command_topics[s] for s in stale) if stale
+                           else "running"))
+        values = {
+            "clock_mode": self.clock_mode, "sim_time": f"{sim_ns / NS_PER_S:.6f}",
+            "real_time_factor": f"{rtf:.3f}", "physics_steps": str(self.sim.steps),
+            "waiting_for": ", ".join(waiting), "lockstep_resends": str(self.resends),
+            "contacts": str(len(self.sim.contacts)), "object_present": str(self.sim.cylinder.present),
+        }
+        for s in STREAMS:
+            b = self.commands[s]
+            values[f"{s}_commands_accepted"] = str(b.accepted)
+            values[f"{s}_commands_malformed"] = str(b.rejected)
+            values[f"{s}_last_malformed"] = b.last_error
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(msg)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``sim_backend_node``."""
+    return run_node(SimBackendNode, args, description=__doc__.splitlines()[0] if __doc__ else "",
+                    params_file=PARAMS_FILE, node_name=NODE_NAME)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
+
