@@ -12,7 +12,13 @@ workspace:                   # end-effector workspace in W, m (0.40 x 0.40)
   x: [-0.20, 0.20]
   y: [-0.20, 0.20]
 min_singularity_distance: 0.02   # m; goals whose straight line passes closer to the reach boundaries are rejected
-flange_offset: [0.045, -0.060]   # CMC minus end effector in W (x, y), m: paper CMC (-0.055, -0.1602) vs reach point (-0.1, -0.1)
+# CMC minus end effector in W (x, y), m. The paper reaches (-0.1, -0.1) for a CMC it prints as (-0.055, -0.1602);
+# its x is measured from the object's axis (-(r + t0) = -0.0549, design note), so in W the CMC is
+# (-0.051 - 0.055, -0.1602) = (-0.106, -0.1602) and the offset (-0.006, -0.060). (Reading -0.055 as a world x
+# gives (0.045, -0.060): then the straight reach from x = -0.1 drives the open fingers through the object.)
+# With this offset the four-finger plan of case A is reached at x = -0.100, as in the paper: a pure -y approach
+# whose open fingers pass beside the cylinder.
+flange_offset: [-0.006, -0.060]
 cmc_height: -0.010           # z_W of the CMC fixed by the hand's mount on the planar arm, m
 height_tolerance: 0.005      # |planned CMC z - cmc_height| allowed for a reachable plan, m
 start_point: [-0.1, 0.1]     # the paper's initial end-effector position, m

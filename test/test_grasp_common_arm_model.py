@@ -108,7 +108,8 @@ def test_workspace_margin_is_signed():
 
 def test_flange_offset_maps_the_paper_reach_point_to_its_cmc():
     cmc = ARM.ee_to_cmc([-0.1, -0.1])
-    np.testing.assert_allclose(cmc[:2], [-0.055, -0.16], atol=0.0025)   # paper: (-0.055, -0.1602)
+    # paper: CMC (-0.055, -0.1602) with x measured from the object axis at x_W = -0.051 (design note)
+    np.testing.assert_allclose(cmc[:2], [-0.051 - 0.055, -0.1602], atol=0.0025)
     assert cmc[2] == ARM.cmc_height
     np.testing.assert_allclose(ARM.cmc_to_ee(cmc), [-0.1, -0.1])
     np.testing.assert_allclose(ARM.cmc_to_ee(cmc[:2]), [-0.1, -0.1])
