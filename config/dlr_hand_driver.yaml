@@ -1,0 +1,54 @@
+# DLR-HIT-Hand II driver (node dlr_hand_driver, executable dlr_hand_driver_node).
+# Every tunable number of the driver lives here; --ros-args -p NAME:=VALUE / --params-file override.
+# SI units: rad, rad/s, N m, s. Degrees in comments only.
+dlr_hand_driver:
+  ros__parameters:
+    hand_file: hand_dlr_hit_ii.yaml       # joint names, limits, thumb posture (the planner's hand YAML)
+
+    # Control loop. trigger: timer = control_rate Hz on the node clock (hardware; honours use_sim_time);
+    # state = one cycle per received joint state, time = its header.stamp (the backend's lockstep mode).
+    trigger: timer
+    control_rate: 500.0                   # Hz (timer mode)
+    state_topic: /dlr_hand/joint_states
+    command_topic: /dlr_hand/joint_commands
+    diagnostics_topic: /diagnostics
+    # No new joint state for this long, or a stamp that stops advancing (a frozen stream), or with
+    # use_sim_time a stamp lagging /clock by more (a delayed stream), or a state that is NaN / lacks
+    # joints: zero torque, the active goal aborted, an error on /diagnostics; the next valid state
+    # recovers (the hand then holds the position measured at that moment). Measured on the node clock:
+    # sim time with use_sim_time (so a slow lockstep run is never "stale"), wall time on hardware.
+    state_timeout: 0.1                    # s
+
+    # Joint-space PD per joint kind: tau = sat(kp (q_d - q) + kd (qd_d - qd), tau_max).
+    # The DIP is not driven (coupled 1:1 to the PIP by the mechanism): its command effort is always 0.
+    # Chosen against config/sim_backend.yaml's finger dynamics (inertia 5e-4 / 4e-4 kg m^2 for the
+    # MCP / PIP-DIP pair, damping 0.02 N m s, Coulomb friction 0.01 N m): kp = 10 leaves a friction
+    # dead band of 0.01 / 10 rad = 0.06 deg, well inside the 0.5 deg tolerance; natural frequency
+    # sqrt(kp / I) = 140 rad/s, i.e. 0.28 rad per 2 ms cycle; damping ratio (0.02 + kd) / (2 sqrt(kp I))
+    # = 0.7 with kd = 0.08. Limits below the actuators' (1.0 / 1.2 / 0.8 N m).
+    gains:
+      abd: {kp: 10.0, kd: 0.08, tau_max: 0.8}
+      mcp: {kp: 10.0, kd: 0.08, tau_max: 1.0}
+      pip: {kp: 10.0, kd: 0.08, tau_max: 0.7}
+
+    # Goals (grasp_interfaces/action/Grasp on ~/grasp, trajectory_msgs/JointTrajectory on ~/joint_trajectory)
+    default_duration: 1.2                 # s, cubic time law q0 + (qf - q0)(3 tau^2 - 2 tau^3)
+    goal_tolerance: 0.008727              # rad (0.5 deg): |target - q| per actuated joint for success
+    settle_velocity: 0.02                 # rad/s: joints slower than this count as settled
+    settle_timeout: 0.5                   # s after the trajectory's end to settle; then the goal is aborted
+    coupling_tolerance: 0.001745          # rad (0.1 deg): a DIP target further from its PIP target is unreachable
+    fixed_tolerance: 0.001745             # rad (0.1 deg): named thumb targets must match its fixed posture
+    limit_tolerance: 1.0e-6               # rad: targets this far past a limit still count as inside
+
+    # Contact (stall) detection, per finger: every joint slower than velocity while an actuated joint is
+    # more than error short of both the desired angle and the target, for time seconds.
+    stall:
+      velocity: 0.05                      # rad/s
+      error: 0.0349                       # rad (2 deg)
+      time: 0.1                           # s
+      release_error: 0.008727             # rad: a stalled finger this close to its target counts as arrived
+
+    feedback_rate: 20.0                   # Hz: Grasp feedback while a goal runs
+    diagnostics_rate: 1.0                 # Hz: /diagnostics (and at once on a safe stop or recovery)
+    hardware_id: dlr_hit_hand_ii
+    timing_window: 5000                   # most control cycles kept between two diagnostics for the loop figures

@@ -1,0 +1,421 @@
+"""ROS 2 node of the DLR-HIT-Hand II driver: joint states in, joint torques out, a Grasp action.
+
+Topics and interfaces (names are parameters, see ``config/dlr_hand_driver.yaml``):
+
+- subscribes ``/dlr_hand/joint_states`` (sensor_msgs/JointState: position, velocity by name);
+- publishes ``/dlr_hand/joint_commands`` (sensor_msgs/JointState: the 20 joint names, ``effort`` =
+  torque in N m; the DIP entries are always 0, the DIP being driven 1:1 by the PIP's mechanism;
+  ``header.stamp`` = the stamp of the state the command was computed from);
+- serves ``~/grasp`` (grasp_interfaces/action/Grasp), one goal at a time; an invalid goal is
+  aborted at once with a message saying why (limits, coupling, thumb, busy, safe stop);
+- subscribes ``~/joint_trajectory`` (trajectory_msgs/JointTrajectory), as ros2_control's
+  joint_trajectory_controller: each point is reached along the cubic time law at its
+  ``time_from_start`` (at rest at every point; velocities and accelerations of the points are
+  ignored); ``header.stamp`` zero = start now; a new trajectory replaces a running one; an empty one
+  holds the current position; ignored (with a warning) while a Grasp goal runs;
+- publishes ``/diagnostics`` (diagnostic_msgs/DiagnosticArray) at ``diagnostics_rate`` and at once
+  on a safe stop or a recovery.
+
+Control: ``trigger: timer`` runs :class:`~dlr_hand_driver.controller.GraspController` at
+``control_rate`` on the node clock (sim time with ``use_sim_time``); ``trigger: state`` runs one
+cycle per received state with the state's stamp as time (deterministic in the backend's lockstep
+mode). The node holds no algorithm: it translates messages and calls the pure modules.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from grasp_common.hand_model import load_hand
+from grasp_common.ros import COMMAND_QOS, STATE_QOS, declare_from_yaml, ns_to_stamp, stamp_to_ns
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action.server import ServerGoalHandle
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.task import Future
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from dlr_hand_driver.controller import Cycle, GoalRefused, Outcome
+from dlr_hand_driver.goal import GoalError, JointGoal, make_goal, resolve_target
+from dlr_hand_driver.settings import NODE_NAME, PARAMS_FILE, build_controller, build_tolerances
+from dlr_hand_driver.state import Freshness, LoopTiming, StateError, StateReader
+from dlr_hand_driver.structure import HandStructure
+from grasp_interfaces.action import Grasp
+
+
+@dataclass
+class _Latest:
+    """The last joint state received (timer mode)."""
+
+    q: Any
+    qd: Any
+    stamp_ns: int
+
+
+@dataclass
+class _ActionGoal:
+    handle: ServerGoalHandle
+    future: Future
+    last_feedback_ns: int | None = None
+
+
+class DlrHandDriverNode(Node):
+    """The hand driver node (see the module docstring)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        p = declare_from_yaml(self, PARAMS_FILE)
+        self._p = p
+        self._trigger = str(p["trigger"])
+        if self._trigger not in ("timer", "state"):
+            raise ValueError(f"parameter trigger must be 'timer' or 'state', got {self._trigger!r}")
+        rate = float(p["control_rate"])
+        if not (math.isfinite(rate) and rate > 0.0):
+            raise ValueError(f"parameter control_rate must be > 0 Hz, got {rate}")
+        self._state_timeout_ns = round(float(p["state_timeout"]) * 1e9)
+        if not self._state_timeout_ns > 0:
+            raise ValueError(f"parameter state_timeout must be > 0 s, got {p['state_timeout']}")
+        self.structure = HandStructure.from_model(load_hand(str(p["hand_file"])))
+        self._tolerances = build_tolerances(p)
+        self._default_duration = float(p["default_duration"])
+        if not (math.isfinite(self._default_duration) and self._default_duration > 0.0):
+            raise ValueError(f"parameter default_duration must be > 0 s, got {self._default_duration}")
+        self.controller = build_controller(self.structure, p)
+        self._reader = StateReader(self.structure.joint_names)
+        self._names = list(self.structure.joint_names)
+        self.timing = LoopTiming(1.0 / rate, int(p["timing_window"]))
+        fb_rate = float(p["feedback_rate"])
+        self._feedback_period_ns = round(1e9 / fb_rate) if fb_rate > 0 else None
+        self._state_topic = str(p["state_topic"])
+
+        self._lock = threading.RLock()
+        self._latest: _Latest | None = None
+        self._fresh = Freshness(self._state_timeout_ns)
+        self._goals: dict[Any, _ActionGoal] = {}
+        self._traj_count = 0
+        self._saturated_cycles = 0
+        self._cycles = 0
+        self._last_outcome: Outcome | None = None
+        self._reported_mode = self.controller.mode
+
+        # One mutually exclusive group per periodic source: states are handled in order, ticks never
+        # overlap, and no timer shares a group with the state subscription (on a MultiThreadedExecutor,
+        # a timer in the subscription's group delays it). The controller is guarded by self._lock.
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._cmd_pub = self.create_publisher(JointState, str(p["command_topic"]), COMMAND_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, str(p["diagnostics_topic"]), 10)
+        # Timer mode: the callback stores the state for the next tick; state mode: it runs a cycle.
+        self._state_sub = self.create_subscription(JointState, self._state_topic, self._on_state, STATE_QOS,
+                                                   callback_group=MutuallyExclusiveCallbackGroup())
+        self.create_subscription(JointTrajectory, "~/joint_trajectory", self._on_trajectory, 10,
+                                 callback_group=MutuallyExclusiveCallbackGroup())
+        if self._trigger == "timer":
+            self.create_timer(1.0 / rate, self._on_tick, callback_group=MutuallyExclusiveCallbackGroup())
+        self.create_timer(max(self._state_timeout_ns / 4e9, 1e-3), self._on_watchdog,
+                          callback_group=MutuallyExclusiveCallbackGroup())
+        diag_rate = float(p["diagnostics_rate"])
+        if diag_rate > 0:
+            self.create_timer(1.0 / diag_rate, self._publish_diagnostics, clock=steady,
+                              callback_group=MutuallyExclusiveCallbackGroup())
+        self._action = ActionServer(self, Grasp, "~/grasp", execute_callback=self._execute,
+                                    goal_callback=self._on_goal, cancel_callback=self._on_cancel,
+                                    callback_group=ReentrantCallbackGroup())
+        self.get_logger().info(
+            f"DLR-HIT-Hand II driver: {self._state_topic} -> {p['command_topic']}, trigger {self._trigger}"
+            + (f" at {rate:g} Hz" if self._trigger == "timer" else "") + f", action {self._action_name()}")
+
+    # ------------------------------------------------------------------ control loop
+    def _action_name(self) -> str:
+        ns = self.get_namespace().rstrip("/")
+        return f"{ns}/{self.get_name()}/grasp"
+
+    def _on_state(self, msg: JointState) -> None:
+        with self._lock:
+            self._handle_state(msg)
+
+    def _now_ns(self) -> int:
+        """The node clock (sim time with use_sim_time): arrival times and staleness are measured on it."""
+        return int(self.get_clock().now().nanoseconds)
+
+    def _handle_state(self, msg: JointState) -> None:
+        now = self._now_ns()
+        stamp = stamp_to_ns(msg.header.stamp)
+        try:
+            q, qd = self._reader.read(msg.name, msg.position, msg.velocity)
+        except StateError as exc:
+            self._latest = None
+            self._stop(f"{exc} (on {self._state_topic})", stamp)
+            return
+        if self._fresh.received(stamp, now):
+            outcome = self.controller.preempt("joint state time went backwards (clock restarted)")
+            if outcome is not None:
+                self._deliver(outcome)
+        if self._trigger == "state":
+            problem = self._fresh.problem(now)
+            if problem is not None:
+                self._stop(f"{problem} on {self._state_topic}", stamp)
+            else:
+                self._cycle(stamp, stamp, q, qd)
+        else:
+            self._latest = _Latest(q, qd, stamp)
+
+    def _on_tick(self) -> None:
+        with self._lock:
+            self._tick()
+
+    def _tick(self) -> None:
+        latest = self._latest
+        if latest is None:  # nothing valid to control on: keep the safe state going, if any
+            if self.controller.mode == "faulted" and self._fresh.stamp_ns is not None:
+                self._stop(self.controller.fault or "no valid joint state", self._fresh.stamp_ns)
+            return
+        clock_ns = self._now_ns()
+        problem = self._fresh.problem(clock_ns, clock_ns if self._sim_time() else None)
+        if problem is not None:
+            self._stop(f"{problem} on {self._state_topic}", latest.stamp_ns)
+            return
+        self._cycle(clock_ns, latest.stamp_ns, latest.q, latest.qd)
+
+    def _on_watchdog(self) -> None:
+        """Node-clock check, for when no state comes (state trigger: no cycle runs then)."""
+        with self._lock:
+            if self.controller.mode not in ("holding", "moving") or self._fresh.stamp_ns is None:
+                return
+            problem = self._fresh.problem(self._now_ns())
+            if problem is not None:
+                self._latest = None
+                self._stop(f"{problem} on {self._state_topic}", self._fresh.stamp_ns)
+
+    def _sim_time(self) -> bool:
+        return bool(self.get_parameter("use_sim_time").value)
+
+    def _stop(self, reason: str, stamp_ns: int) -> None:
+        """Safe stop: zero torque, abort the active goal, report on /diagnostics."""
+        was = self.controller.mode
+        cycle = self.controller.safe_stop(reason)
+        if was != "faulted" or cycle.outcome is not None:
+            self.get_logger().error(f"safe stop (zero torque): {reason}", throttle_duration_sec=1.0)
+        self._emit(cycle, stamp_ns)
+
+    def _cycle(self, t_ns: int, stamp_ns: int, q: Any, qd: Any) -> None:
+        cycle = self.controller.step(t_ns, q, qd, stamp_ns)
+        self._emit(cycle, stamp_ns, t_ns)
+
+    def _emit(self, cycle: Cycle, stamp_ns: int, t_ns: int | None = None) -> None:
+        """Publish a cycle's command and pass on its outcome, feedback and mode changes."""
+        self.timing.tick(time.monotonic_ns())
+        self._cycles += 1
+        if bool(np.any(cycle.saturated)):
+            self._saturated_cycles += 1
+        cmd = JointState()
+        cmd.header.stamp = ns_to_stamp(stamp_ns)
+        cmd.name = self._names
+        cmd.effort = cycle.effort.tolist()
+        self._cmd_pub.publish(cmd)
+        if cycle.outcome is not None:
+            self._deliver(cycle.outcome)
+        if cycle.feedback is not None and self._feedback_period_ns is not None and t_ns is not None:
+            entry = self._goals.get(cycle.feedback.token)
+            if entry is not None and (entry.last_feedback_ns is None
+                                      or t_ns - entry.last_feedback_ns >= self._feedback_period_ns):
+                entry.last_feedback_ns = t_ns
+                fb = Grasp.Feedback(elapsed=float(cycle.feedback.elapsed), joint_names=self._names,
+                                    error=cycle.feedback.error.tolist())
+                entry.handle.publish_feedback(fb)
+        mode = self.controller.mode
+        if mode != self._reported_mode:
+            previous, self._reported_mode = self._reported_mode, mode
+            if previous == "faulted":
+                self.get_logger().info("joint state valid again: recovered, holding the measured position")
+            if mode == "faulted" or previous == "faulted":
+                self._diagnostics()
+
+    def _deliver(self, outcome: Outcome) -> None:
+        self._last_outcome = outcome
+        entry = self._goals.pop(outcome.token, None)
+        if entry is not None:
+            entry.future.set_result(outcome)
+            return
+        self._log_outcome("joint trajectory", outcome)
+
+    def _log_outcome(self, what: str, outcome: Outcome) -> None:
+        # (an rclpy log call site must keep one severity: two calls, not one with a chosen method)
+        text = f"{what} {outcome.status} after {outcome.elapsed:.3f} s: {outcome.message}"
+        if outcome.success:
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
+
+    # ------------------------------------------------------------------ Grasp action
+    def _on_goal(self, goal_request: Grasp.Goal) -> GoalResponse:
+        return GoalResponse.ACCEPT  # validated in _execute, so that a refusal carries its reason
+
+    def _on_cancel(self, goal_handle: ServerGoalHandle) -> CancelResponse:
+        with self._lock:
+            ok = self.controller.cancel(bytes(goal_handle.goal_id.uuid))
+        return CancelResponse.ACCEPT if ok else CancelResponse.REJECT
+
+    async def _execute(self, goal_handle: ServerGoalHandle) -> Grasp.Result:
+        req = goal_handle.request
+        token = bytes(goal_handle.goal_id.uuid)
+        future: Future = Future()
+        with self._lock:
+            try:
+                current = self.controller.target
+                if current is None:
+                    raise GoalRefused(self.controller.fault and f"the driver is in a safe stop: {self.controller.fault}"
+                                      or f"no joint state received yet on {self._state_topic}")
+                goal = make_goal(self.structure, list(req.target.name), list(req.target.position), current,
+                                 duration=req.duration, default_duration=self._default_duration,
+                                 clamp=bool(req.clamp_to_limits), tolerances=self._tolerances)
+                self.controller.begin(token, goal, stamp_to_ns(req.start_time))
+                self._goals[token] = _ActionGoal(goal_handle, future)
+            except (GoalError, GoalRefused) as exc:
+                refused = str(exc)
+            else:
+                refused = ""
+        if refused:
+            self.get_logger().warning(f"grasp goal refused: {refused}", throttle_duration_sec=0.5)
+            goal_handle.abort()
+            return Grasp.Result(success=False, message=f"refused: {refused}")
+        outcome: Outcome = await future
+        self._log_outcome("grasp goal", outcome)
+        if outcome.status == "succeeded":
+            goal_handle.succeed()
+        elif outcome.status == "canceled" and goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        else:
+            goal_handle.abort()
+        return self._result(outcome)
+
+    @staticmethod
+    def _result(o: Outcome) -> Grasp.Result:
+        return Grasp.Result(success=o.success, message=o.message, joint_names=list(o.joint_names),
+                            target=o.target.tolist(), final_position=o.final_position.tolist(),
+                            final_error=o.final_error.tolist(), stopped_on_contact=list(o.stopped_on_contact),
+                            clamped_joints=list(o.clamped_joints), elapsed=float(o.elapsed))
+
+    # ------------------------------------------------------------------ JointTrajectory topic
+    def _on_trajectory(self, msg: JointTrajectory) -> None:
+        log = self.get_logger()
+        with self._lock:
+            active = self.controller.active_token
+            if active is not None and not (isinstance(active, tuple) and active[0] == "trajectory"):
+                log.warning("joint trajectory ignored: a Grasp goal is active (one goal at a time)",
+                            throttle_duration_sec=1.0)
+                return
+            current = self.controller.target
+            if current is None:
+                log.warning(f"joint trajectory ignored: no valid joint state on {self._state_topic}",
+                            throttle_duration_sec=1.0)
+                return
+            if not msg.points:  # as joint_trajectory_controller: an empty trajectory stops and holds
+                if active is not None:
+                    self._last_outcome = self.controller.preempt("stopped by an empty joint trajectory")
+                else:
+                    self.controller.hold_position()
+                return
+            try:
+                goal, points = self._trajectory_goal(msg, current)
+            except GoalError as exc:
+                log.error(f"joint trajectory refused: {exc}", throttle_duration_sec=0.5)
+                return
+            if active is not None:
+                self._last_outcome = self.controller.preempt("replaced by a new joint trajectory")
+            self._traj_count += 1
+            try:
+                self.controller.begin(("trajectory", self._traj_count), goal, stamp_to_ns(msg.header.stamp), points)
+            except GoalRefused as exc:
+                log.error(f"joint trajectory refused: {exc}", throttle_duration_sec=0.5)
+
+    def _trajectory_goal(self, msg: JointTrajectory, current: Any) -> tuple[JointGoal, list[Any]]:
+        names = list(msg.joint_names)
+        points: list[tuple[float, Any]] = []
+        prev = current
+        clamped: tuple[str, ...] = ()
+        for k, pt in enumerate(msg.points):
+            t = pt.time_from_start.sec + pt.time_from_start.nanosec * 1e-9
+            if not t > (points[-1][0] if points else 0.0):
+                raise GoalError(f"point {k}: time_from_start {t:g} s must be > 0 and increasing")
+            if len(pt.positions) != len(names):
+                raise GoalError(f"point {k}: {len(pt.positions)} positions for {len(names)} joint names")
+            target, clamped = resolve_target(self.structure, names, list(pt.positions), prev, clamp=False,
+                                             tolerances=self._tolerances)
+            points.append((t, target))
+            prev = target
+        return JointGoal(target=points[-1][1], duration=points[-1][0], named=tuple(names), clamped=clamped), points
+
+    # ------------------------------------------------------------------ diagnostics
+    def _publish_diagnostics(self) -> None:
+        with self._lock:
+            self._diagnostics()
+
+    def _diagnostics(self) -> None:
+        mode = self.controller.mode
+        st = DiagnosticStatus(name=f"{self.get_name()}: control loop", hardware_id=str(self._p["hardware_id"]))
+        if mode == "faulted":
+            st.level = DiagnosticStatus.ERROR
+            st.message = f"safe stop (zero torque): {self.controller.fault}"
+        elif mode == "waiting":
+            st.level = DiagnosticStatus.WARN
+            st.message = f"waiting for joint states on {self._state_topic}"
+        else:
+            st.level = DiagnosticStatus.OK
+            st.message = "moving" if mode == "moving" else "holding"
+        timing = self.timing.summary()  # the control cycles since the previous diagnostics
+        self.timing.reset()
+        age = self._fresh.age_s(self._now_ns())
+        last = self._last_outcome
+        values = {
+            "mode": mode,
+            "trigger": self._trigger,
+            "state_age_s": f"{age:.4f}",
+            "loop_rate_hz": f"{timing['rate']:.2f}",
+            "loop_period_ms_p50_p99_max": " ".join(f"{timing[k] * 1e3:.3f}" for k in
+                                                   ("period_median", "period_p99", "period_max")),
+            "period_error_ms_p50_p99_max": " ".join(f"{timing[k] * 1e3:.3f}" for k in
+                                                    ("error_median", "error_p99", "error_max")),
+            "loop_periods": str(int(timing["periods"])),
+            "cycles": str(self._cycles),
+            "saturated_cycles": str(self._saturated_cycles),
+            "stopped_on_contact_now": ",".join(self.controller.stopped_on_contact),
+            "last_goal": "" if last is None else f"{last.status}: {last.message}",
+            "last_goal_stopped_on_contact": "" if last is None else ",".join(last.stopped_on_contact),
+        }
+        st.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(arr)
+
+    def destroy_node(self) -> None:
+        """Abort goals still waiting, then destroy the node."""
+        for token, entry in list(self._goals.items()):
+            with self._lock:
+                outcome = self.controller.preempt("the driver is shutting down")
+            self._goals.pop(token, None)
+            if outcome is not None and not entry.future.done():
+                entry.future.set_result(outcome)
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the driver node until SIGINT/SIGTERM."""
+    from grasp_common.ros import run_node
+
+    return run_node(DlrHandDriverNode, args, description="DLR-HIT-Hand II driver: cubic joint trajectories "
+                    "under joint-space PD torque control, Grasp action on ~/grasp.",
+                    params_file=PARAMS_FILE, node_name=NODE_NAME)
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.exit(main())
