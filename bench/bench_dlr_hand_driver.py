@@ -18,10 +18,8 @@ Run: ``.venv/bin/python bench/bench_dlr_hand_driver.py [--quick] [--seconds S] [
 from __future__ import annotations
 
 import argparse
-import fcntl
 import math
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -30,24 +28,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from grasp_common.isolation import reserve_domain
+from grasp_common.processes import stop_process
 
 RATE_HZ = 500.0
-LOCK_DIR = Path(tempfile.gettempdir()) / "grasp-ros-domains"   # shared with test/conftest.py
 CASE_A = ((-0.051, -0.257, 0.0), (0.0, 0.0, 1.0), 0.0224)       # design note: object centre, axis, r
-
-
-def reserve_domain(preferred: int | None) -> tuple[int, Any]:
-    """A ROS domain id no concurrent test session holds (same lock files as test/conftest.py)."""
-    LOCK_DIR.mkdir(parents=True, exist_ok=True)
-    candidates = [preferred] if preferred is not None else list(range(101, 0, -1))
-    for dom in candidates:
-        fh = open(LOCK_DIR / f"{dom}.lock", "w")
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            return dom, fh
-        except OSError:
-            fh.close()
-    raise RuntimeError(f"no free ROS domain id (lock files in {LOCK_DIR})")
 
 
 def cpu_seconds(pid: int) -> float:
@@ -62,15 +47,6 @@ def start(cmd: list[str], env: dict[str, str], log: Path) -> subprocess.Popen[by
     return subprocess.Popen(argv, env=env, stdout=open(log, "wb"), stderr=subprocess.STDOUT, start_new_session=True)
 
 
-def stop(proc: subprocess.Popen[bytes]) -> None:
-    for sig, wait in ((signal.SIGINT, 10.0), (signal.SIGKILL, 3.0)):
-        if proc.poll() is not None:
-            return
-        try:
-            os.killpg(proc.pid, sig)
-            proc.wait(timeout=wait)
-        except (ProcessLookupError, subprocess.TimeoutExpired):
-            continue
 
 
 def percentiles(x: np.ndarray) -> tuple[float, float, float]:
@@ -246,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--domain", type=int, default=None, help="ROS domain id (default: a free one)")
     args = ap.parse_args(argv)
     seconds = args.seconds if args.seconds is not None else (6.0 if args.quick else 20.0)
-    domain, lock = reserve_domain(args.domain)
+    domain = reserve_domain(args.domain)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                PYTHONUNBUFFERED="1")
     env.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="grasp-roslog-"))
@@ -267,9 +243,8 @@ def main(argv: list[str] | None = None) -> int:
                   file=sys.stderr)
         return 1
     finally:
-        stop(driver)
-        stop(backend)
-        lock.close()
+        stop_process(driver)
+        stop_process(backend)
     if os.environ.get("BENCH_SHOW_LOGS"):
         print((logs / "driver.log").read_text(errors="replace")[-6000:], file=sys.stderr)
     print(f"## DLR-HIT-Hand II driver control loop (real time, backend in another process, domain {domain})\n")

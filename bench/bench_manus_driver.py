@@ -20,10 +20,8 @@ compare against it, the 2 cores are shared.
 from __future__ import annotations
 
 import argparse
-import fcntl
 import os
 import re
-import signal
 import subprocess
 import sys
 import tempfile
@@ -32,6 +30,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from grasp_common.isolation import reserve_domain
+from grasp_common.processes import stop_process
 
 RATE_HZ = 500.0
 MODES = {   # bench name: (driver trigger, use_sim_time)
@@ -39,21 +39,6 @@ MODES = {   # bench name: (driver trigger, use_sim_time)
     "timer_sim": ("timer", True),       # the suite's real-time simulation mode: timer on the backend's /clock
     "state": ("state", False),          # one cycle per state
 }
-LOCK_DIR = Path(tempfile.gettempdir()) / "grasp-ros-domains"   # shared with test/conftest.py
-
-
-def reserve_domain(preferred: int | None) -> tuple[int, Any]:
-    """A ROS domain id no concurrent test session holds (same lock files as test/conftest.py)."""
-    LOCK_DIR.mkdir(parents=True, exist_ok=True)
-    candidates = [preferred] if preferred is not None else list(range(101, 0, -1))
-    for dom in candidates:
-        fh = open(LOCK_DIR / f"{dom}.lock", "w")
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            return dom, fh
-        except OSError:
-            fh.close()
-    raise RuntimeError(f"no free ROS domain id (lock files in {LOCK_DIR})")
 
 
 def cpu_seconds(pid: int) -> float:
@@ -68,15 +53,6 @@ def start(cmd: list[str], env: dict[str, str], log: Path) -> subprocess.Popen[by
     return subprocess.Popen(argv, env=env, stdout=open(log, "wb"), stderr=subprocess.STDOUT, start_new_session=True)
 
 
-def stop(proc: subprocess.Popen[bytes]) -> None:
-    for sig, wait in ((signal.SIGINT, 10.0), (signal.SIGKILL, 3.0)):
-        if proc.poll() is not None:
-            return
-        try:
-            os.killpg(proc.pid, sig)
-            proc.wait(timeout=wait)
-        except (ProcessLookupError, subprocess.TimeoutExpired):
-            continue
 
 
 def percentiles(x: np.ndarray) -> tuple[float, float, float]:
@@ -270,8 +246,8 @@ def run_once(trigger: str, seconds: float, env: dict[str, str], logs: Path) -> d
             print(f"--- {name} log (tail) ---\n{text[-3000:]}", file=sys.stderr)
         return None
     finally:
-        stop(driver)
-        stop(backend)
+        stop_process(driver)
+        stop_process(backend)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -286,7 +262,7 @@ def main(argv: list[str] | None = None) -> int:
     seconds = args.seconds if args.seconds is not None else (5.0 if args.quick else 20.0)
     mode = args.mode or ("timer" if args.quick else "all")
     triggers = tuple(MODES) if mode == "all" else (mode,)
-    domain, lock = reserve_domain(args.domain)
+    domain = reserve_domain(args.domain)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                PYTHONUNBUFFERED="1")
     env.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="grasp-roslog-"))
@@ -294,22 +270,19 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.pop("ROS_STATIC_PEERS", None)
     logs = Path(tempfile.mkdtemp(prefix="bench-manus-"))
     code = 0
-    try:
-        for trig in triggers:
-            load = os.getloadavg()[0]
-            base = baseline(min(seconds, 5.0))
-            fig = run_once(trig, seconds, env, logs)
-            if fig is None:
-                code = 1
-                continue
-            trigger, sim_time = MODES[trig]
-            print(f"## manus driver control loop: real time, backend in another process, trigger {trigger}, "
-                  f"use_sim_time {str(sim_time).lower()}\n")
-            print(f"(domain {domain}; 2-core machine, load average {load:.2f} before the run)\n")
-            print(table(fig, base))
-            print()
-    finally:
-        lock.close()
+    for trig in triggers:
+        load = os.getloadavg()[0]
+        base = baseline(min(seconds, 5.0))
+        fig = run_once(trig, seconds, env, logs)
+        if fig is None:
+            code = 1
+            continue
+        trigger, sim_time = MODES[trig]
+        print(f"## manus driver control loop: real time, backend in another process, trigger {trigger}, "
+              f"use_sim_time {str(sim_time).lower()}\n")
+        print(f"(domain {domain}; 2-core machine, load average {load:.2f} before the run)\n")
+        print(table(fig, base))
+        print()
     return code
 
 

@@ -16,33 +16,20 @@ compare the rows of one run with each other, not with another run.
 from __future__ import annotations
 
 import argparse
-import fcntl
 import math
 import os
 import sys
 import tempfile
 import time
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import numpy as np
+from grasp_common.isolation import reserve_domain
 
-LOCK_DIR = Path(tempfile.gettempdir()) / "grasp-ros-domains"   # the lock files of test/conftest.py
 MS = 1_000_000
 
 
-def reserve_domain(preferred: int | None) -> tuple[int, Any]:
-    """A ROS domain id that no concurrent test session or benchmark holds."""
-    LOCK_DIR.mkdir(parents=True, exist_ok=True)
-    for dom in [preferred] if preferred is not None else range(100, 0, -1):
-        fh = open(LOCK_DIR / f"{dom}.lock", "w")
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            return dom, fh
-        except OSError:
-            fh.close()
-    raise RuntimeError(f"no free ROS domain id (lock files in {LOCK_DIR})")
 
 
 # -- 1. physics alone -------------------------------------------------------------------------
@@ -164,7 +151,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="grasp-roslog-"))
-    domain, lock = reserve_domain(args.domain)
+    domain = reserve_domain(args.domain)
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     seconds = 1.0 if args.quick else 4.0
 
@@ -193,7 +180,6 @@ def main(argv: list[str] | None = None) -> int:
                          "; ".join(x for x in (target, note) if x)))
         except Exception as exc:  # report, do not hide: one failing row must not lose the others
             rows.append((f"lockstep RTF, {labels[scenario]}, {execs[executor]}", "failed", repr(exc)[:120]))
-    lock.close()
 
     print(f"\n### sim_backend ({'quick, ' if args.quick else ''}{seconds:g} sim s per row, 1 kHz physics, "
           f"500 Hz lockstep, ROS domain {domain})\n")

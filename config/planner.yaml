@@ -1,7 +1,8 @@
-# Grasp planner (Cordella et al.; shared design note grasp-optimization.md): the library's settings,
-# a ROS parameter file of the grasp_planner node (its own node/CLI keys are in planner_node.yaml).
-# grasp_planner.settings.load_planner_config reads it, so the library's defaults are these values.
-# Units: SI, angles in degrees here.
+# Grasp planner (Cordella et al.; shared design note grasp-optimization.md): the ROS parameter file of
+# the grasp_planner node and of the grasp-plan command. The library's settings come first
+# (grasp_planner.settings.load_planner_config reads them, so the library's defaults are these values),
+# then the node's own keys, then the grasp_plan client's. --ros-args -p NAME:=VALUE / --params-file
+# override any of them. Units: SI, angles in degrees here.
 grasp_planner:
   ros__parameters:
     hand_file: hand_dlr_hit_ii.yaml      # hand model (config/ folder unless a path)
@@ -29,3 +30,35 @@ grasp_planner:
       nm_xatol: 1.0e-9                   # Nelder-Mead (method nelder-mead) tolerances
       nm_fatol: 1.0e-12
       chunk_points: 8192                 # batches run in chunks of ~this many grid points (speed only)
+    # -- the node (service, markers, request checks) ----------------------------------------------
+    service_name: ~/plan_grasp           # grasp_interfaces/srv/PlanGrasp (read-only at run time)
+    marker_topic: ~/plan_markers         # visualization_msgs/MarkerArray of the last plan, transient local (read-only)
+    # History depth of the service's request reader and response writer (reliable, read-only). The
+    # ROS default, 10, can drop requests when more are outstanding at once.
+    service_qos_depth: 100
+    # Other names of world_frame accepted in requests (the same frame: the MIT-Manus base).
+    # Requests in any other frame are refused; an empty frame_id means world_frame.
+    frame_aliases: [manus_base]
+    quaternion_tolerance: 1.0e-6         # largest | |q| - 1 | accepted for the object's orientation
+    # A plan whose CMC the arm (arm_file) cannot reach: true = answered with success false (the plan
+    # still filled in, reachable false, reach_margin < 0); false = success true with a warning. With
+    # alpha free the hand is rotated, which moves the CMC off the planar arm's fixed height.
+    refuse_unreachable: true
+    markers:
+      default_object_height: 0.12        # m, cylinder marker height when the request's height is 0 (unknown)
+      link_width: 0.012                  # m, finger link lines
+      joint_diameter: 0.016              # m, spheres at the MCP, PIP, DIP joints and the fingertip
+      cmc_diameter: 0.02                 # m, sphere at the CMC
+      object_color: [0.2, 0.5, 0.9, 0.45]    # RGBA in [0, 1]
+      link_color: [0.95, 0.75, 0.35, 1.0]
+      joint_color: [0.8, 0.25, 0.2, 1.0]
+      cmc_color: [0.15, 0.75, 0.25, 1.0]
+# The grasp-plan command-line client (it is a ROS node named grasp_plan_<pid> when it calls the service).
+grasp_plan:
+  ros__parameters:
+    service: /grasp_planner/plan_grasp   # service called without --local (the node's default name)
+    timeout: 5.0                         # s to wait for the service and its answer (--timeout)
+    # History depth of the client's response reader. With Fast DDS every client of a service receives
+    # every client's responses (the rmw keeps its own): with many clients at once, a reader of the
+    # default depth 10 can lose its own answer before it takes it.
+    qos_depth: 100

@@ -12,8 +12,6 @@ Fixtures: ``ros_context``, ``spin``, ``node_process``, ``ros_env``, ``domain_id`
 from __future__ import annotations
 
 import os
-import signal
-import subprocess
 import sys
 import threading
 from collections.abc import Callable, Iterator
@@ -22,6 +20,7 @@ from typing import Any
 
 import pytest
 from grasp_common.isolation import isolate
+from support.processes import NodeProcess
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN_ID = isolate()
@@ -116,41 +115,6 @@ def spin(ros_context: Any) -> Iterator[Callable[..., Spinner]]:
                 errors.append(s.error)
         if errors:
             raise errors[0]
-
-
-class NodeProcess:
-    """A node (or any command) running in a subprocess with the test's ROS environment."""
-
-    def __init__(self, cmd: list[str], env: dict[str, str], log: Path) -> None:
-        self.cmd = cmd
-        self.log_path = log
-        self._log = open(log, "wb")
-        self.proc = subprocess.Popen(cmd, env=env, stdout=self._log, stderr=subprocess.STDOUT,
-                                     start_new_session=True, cwd=str(ROOT))
-
-    def output(self) -> str:
-        if not self._log.closed:
-            self._log.flush()
-        return self.log_path.read_text(errors="replace")
-
-    def alive(self) -> bool:
-        return self.proc.poll() is None
-
-    def stop(self, timeout: float = 10.0) -> int:
-        """SIGINT, then SIGTERM, then SIGKILL; return the exit code."""
-        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
-            if self.proc.poll() is not None:
-                break
-            try:
-                os.killpg(self.proc.pid, sig)
-            except ProcessLookupError:
-                break
-            try:
-                self.proc.wait(timeout=wait)
-            except subprocess.TimeoutExpired:
-                continue
-        self._log.close()
-        return self.proc.returncode if self.proc.returncode is not None else -9
 
 
 @pytest.fixture

@@ -50,3 +50,22 @@ def test_flatten_and_wildcard(tmp_path: Path) -> None:
     p = tmp_path / "w.yaml"
     p.write_text("/**:\n  ros__parameters:\n    gains: {kp: 2.0}\n")
     assert node_parameters(p, "anything") == {"gains.kp": 2.0}
+
+
+def test_param_reader_types_and_errors_name_the_parameter() -> None:
+    from grasp_common.config import ParamReader
+
+    rd = ParamReader({"a.x": 2, "a.y": -1.5, "a.flag": True, "a.n": float("nan")}, source="f.yaml", prefix="a.")
+    assert rd.integer("x") == 2 and isinstance(rd.number("x"), float) and rd.number("y") == -1.5
+    cases = {
+        lambda: rd.get("z"): "f.yaml: missing parameter 'a.z'",
+        lambda: rd.number("y", positive=True): "f.yaml: parameter 'a.y' must be > 0, got -1.5",
+        lambda: rd.number("n"): "f.yaml: parameter 'a.n' must be a finite number, got nan",
+        lambda: rd.number("flag"): "parameter 'a.flag' must be a finite number, got True",   # a bool is no number
+        lambda: rd.integer("y"): "parameter 'a.y' must be an integer, got -1.5",
+        lambda: rd.number("y", positive=True, what="must be a positive length (m)"): "must be a positive length (m)",
+    }
+    for call, message in cases.items():
+        with pytest.raises(ConfigError) as err:
+            call()
+        assert message in str(err.value)

@@ -205,10 +205,15 @@ def test_lockstep_runs_are_bit_identical_and_report_contacts(ros_context: Any, s
     second, _ = run_closing_trial(ros_context, spin, end)
     assert first[0] == end and second[0] == end
     assert first == second                                # every state of both runs, bit for bit
-    # The same on a MultiThreadedExecutor and on the EventsExecutor.
-    third, _ = run_closing_trial(ros_context, spin, end, MultiThreadedExecutor)
-    fourth, _ = run_closing_trial(ros_context, spin, end, EventsExecutor)
-    assert third == first and fourth == first
+    # The same on the EventsExecutor; and on a MultiThreadedExecutor, over a shorter run: with
+    # timers in the graph it is ~10x slower (rclpy #1452), and on a loaded machine a 0.6 s run on it
+    # can take minutes.
+    third, _ = run_closing_trial(ros_context, spin, end, EventsExecutor)
+    assert third == first
+    short = 100 * MS
+    single_short, _ = run_closing_trial(ros_context, spin, short)
+    multi_short, _ = run_closing_trial(ros_context, spin, short, MultiThreadedExecutor)
+    assert single_short[0] == short and multi_short == single_short
     assert sorted(first[5]) == list(range(0, end, 2 * MS))   # every cycle's state answered
     fingers = {c.finger for arr in contacts for c in arr.contacts}
     assert {"index", "middle", "ring", "little"} <= fingers

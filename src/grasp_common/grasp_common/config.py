@@ -7,6 +7,7 @@ folder ``<prefix>/share/grasp_common/config`` (``colcon build`` installs).
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from pathlib import Path
@@ -84,3 +85,47 @@ def flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
         else:
             out[name] = value
     return out
+
+
+class ParamReader:
+    """Typed reads from a flat parameter mapping; every error is a :class:`ConfigError` naming the key.
+
+    Parameters
+    ----------
+    params : dict
+        Flat (dotted) parameter names to values, as ROS declares them.
+    source : str
+        Where the values come from, prefixed to error messages ("" for none).
+    prefix : str
+        Prepended to every key read (e.g. ``"markers."``).
+    """
+
+    def __init__(self, params: dict[str, Any], source: str = "", prefix: str = "") -> None:
+        self.params, self.prefix = params, prefix
+        self._where = f"{source}: " if source else ""
+
+    def error(self, key: str, what: str, value: Any) -> ConfigError:
+        """The error for ``key``: it ``what`` (e.g. "must be > 0"), got ``value``."""
+        return ConfigError(f"{self._where}parameter '{self.prefix}{key}' {what}, got {value!r}")
+
+    def get(self, key: str) -> Any:
+        """The raw value of ``key``."""
+        if self.prefix + key not in self.params:
+            raise ConfigError(f"{self._where}missing parameter '{self.prefix}{key}'")
+        return self.params[self.prefix + key]
+
+    def number(self, key: str, positive: bool = False, what: str | None = None) -> float:
+        """A finite float (``positive``: > 0); ``what`` replaces the default wording of the error."""
+        v = self.get(key)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise self.error(key, what or "must be a finite number", v)
+        if positive and v <= 0:
+            raise self.error(key, what or "must be > 0", v)
+        return float(v)
+
+    def integer(self, key: str) -> int:
+        """An int (not a bool)."""
+        v = self.get(key)
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise self.error(key, "must be an integer", v)
+        return int(v)

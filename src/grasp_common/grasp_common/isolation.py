@@ -17,17 +17,17 @@ DOMAIN_RANGE = range(1, 102)  # ROS 2's recommended range; 0 is left to users' d
 _held: list[IO[str]] = []
 
 
-def reserve_domain() -> int:
+def reserve_domain(preferred: int | None = None) -> int:
     """Reserve a free ROS domain id for this process, held (by a lock file) until it exits.
 
     Concurrent test sessions, xdist workers and benchmarks on one machine each get their own
-    domain, so that none answers another's requests.
+    domain, so that none answers another's requests. ``preferred``: that id or an error.
     """
     LOCK_DIR.mkdir(parents=True, exist_ok=True)
     ids = list(DOMAIN_RANGE)
     start = os.getpid() % len(ids)
-    for k in range(len(ids)):
-        dom = ids[(start + k) % len(ids)]
+    order = [preferred] if preferred is not None else [ids[(start + k) % len(ids)] for k in range(len(ids))]
+    for dom in order:
         fh = open(LOCK_DIR / f"{dom}.lock", "w")
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -36,7 +36,8 @@ def reserve_domain() -> int:
             continue
         _held.append(fh)
         return dom
-    raise RuntimeError(f"no free ROS domain id in {DOMAIN_RANGE} (lock files in {LOCK_DIR})")
+    raise RuntimeError(f"no free ROS domain id among {order if preferred is not None else DOMAIN_RANGE} "
+                       f"(lock files in {LOCK_DIR})")
 
 
 def isolate(environ: dict[str, str] | None = None) -> int:

@@ -24,9 +24,11 @@ Typically a plan costs the grid plus one or two stencils.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -424,3 +426,325 @@ def minimize_nelder_mead(
             best = cand
     return Minimum(np.array([best[1]]), np.array([best[2]]), np.array([best[0]]),
                    np.array([n_iter]), np.array([n_eval]))
+
+
+# -- one problem, Python scalars: the single-plan path ----------------------------------------
+# minimize_1d / minimize_2d for B = 1, step for step: the same grid, starts, stencils, tests and
+# updates (np.where becomes if/else, numpy's IEEE semantics -- inf, nan, division by zero,
+# nan_to_num -- are reproduced), so both give the same minimum. A numpy call costs ~0.3 us
+# whatever its size, and a one-problem iteration is a few dozen scalar operations, so plain
+# floats are several times faster here. The caller evaluates the grid (with a kernel of its
+# choice) and passes its values.
+
+
+class ScalarMinimum(NamedTuple):
+    """Result of :func:`minimize_1d_one` / :func:`minimize_2d_one` (``f`` is inf if nothing was feasible)."""
+
+    x: float
+    alpha: float
+    f: float
+    iterations: int
+    evaluations: int
+
+
+_INF = math.inf
+_NAN = math.nan
+_BIG = float(np.finfo(float).max)
+
+
+def _div(a: float, b: float) -> float:
+    """``a / b`` with IEEE semantics (numpy's, under errstate ignore)."""
+    try:
+        return a / b
+    except ZeroDivisionError:
+        if a != a or a == 0.0:
+            return _NAN
+        return math.copysign(_INF, a) * math.copysign(1.0, b)
+
+
+def _fin(v: float) -> bool:
+    return -_INF < v < _INF
+
+
+def _sign(v: float) -> float:
+    return _NAN if v != v else (1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0))
+
+
+def _nan_to_num(v: float) -> float:
+    if v != v:
+        return 0.0
+    if v == _INF:
+        return _BIG
+    if v == -_INF:
+        return -_BIG
+    return v
+
+
+def _maxn(a: float, b: float) -> float:
+    """np.maximum: nan-propagating."""
+    if a != a or b != b:
+        return _NAN
+    return a if a >= b else b
+
+
+def _derivs_one(fm: float, f0: float, fp: float, h: float) -> tuple[float, float]:
+    """:func:`_derivs` for one element."""
+    if _fin(fm) and _fin(fp):
+        return _div(fp - fm, 2.0 * h), _div(fp - 2.0 * f0 + fm, h * h)
+    if _fin(fm):
+        return _div(f0 - fm, h), _NAN
+    if _fin(fp):
+        return _div(fp - f0, h), _NAN
+    return _NAN, _NAN
+
+
+def _argmin(v: list[float]) -> int:
+    """np.argmin: the first minimum (the first nan if there is one)."""
+    j = 0
+    for i in range(len(v)):
+        if v[i] != v[i]:
+            return i
+        if v[i] < v[j]:
+            j = i
+    return j
+
+
+def grid_1d(lo: float, hi: float, n: int) -> list[float]:
+    """The points of :func:`minimize_1d`'s coarse grid over [lo, hi]."""
+    return (lo + (hi - lo) * _unit_grid(n)).tolist()  # type: ignore[no-any-return]
+
+
+def grid_2d(d_lo: float, d_hi: float, a_lo: float, a_hi: float, n_d: int, n_a: int) -> tuple[Array, Array]:
+    """:func:`minimize_2d`'s coarse grid, flattened d-major: ``(D, A)``, each (n_d * n_a,)."""
+    D = d_lo + (d_hi - d_lo) * _unit_grid(n_d)
+    A = a_lo + (a_hi - a_lo) * _unit_grid(n_a)
+    return np.repeat(D, n_a), np.tile(A, n_d)
+
+
+def minimize_1d_one(
+    fun: Callable[[list[float]], list[float]], X: list[float], F: list[float], lo: float, hi: float, *,
+    n_starts: int, step: float, xtol: float, max_iter: int,
+) -> ScalarMinimum:
+    """:func:`minimize_1d` for one problem, from its grid ``X = grid_1d(lo, hi, n)`` and values ``F``.
+
+    ``fun(points)`` returns the values at a list of points (``+inf`` where infeasible, never nan).
+    """
+    n = len(X)
+    k = min(n_starts, n)
+    # _grid_starts: the local minima (stable order by value), padded with the best one.
+    left = [_INF, *F[:-1]]
+    right = [*F[1:], _INF]
+    mins = [j for j, (fl, f, fr) in enumerate(zip(left, F, right, strict=True)) if f <= fl and f <= fr and -_INF < f < _INF]
+    mins.sort(key=F.__getitem__)
+    first = mins[0] if mins else 0
+    idx = mins[:k] + [first] * (k - min(k, len(mins)))
+    genuine = [True] + [i < len(mins) for i in range(1, k)]
+    dx = max((hi - lo) / max(n - 1, 1), 1e-300)
+    h = min(step, 0.25 * dx)
+    evals = n
+    iters = 0
+    xs, fxs, blos, bhis, gs, Hs, act, coarse, resample = [], [], [], [], [], [], [], [], []
+    for i in range(k):
+        j = idx[i]
+        xs.append(X[j])
+        fxs.append(F[j])
+        blos.append(X[max(j - 1, 0)])
+        bhis.append(X[min(j + 1, n - 1)])
+        g, H = _derivs_one(F[j - 1] if j > 0 else _INF, F[j], F[j + 1] if j < n - 1 else _INF, dx)
+        gs.append(g)
+        Hs.append(H)
+        act.append(_fin(F[j]) and genuine[i])
+        coarse.append(True)
+        resample.append(not _fin(g))
+    cs = [0.0] * k
+    for _ in range(max_iter):
+        for i in range(k):
+            x, g, H, blo, bhi = xs[i], gs[i], Hs[i], blos[i], bhis[i]
+            s = -_div(g, H)
+            c = x + s
+            good = H > 0.0 and blo < c < bhi
+            if not good:
+                c = 0.5 * (x + (bhi if g < 0.0 else blo))
+            resample[i] = resample[i] and coarse[i]
+            if resample[i]:
+                c = x
+            if act[i] and not coarse[i] and good and abs(s) <= h:  # the last, unevaluated step
+                xs[i] = c
+                fxs[i] = fxs[i] + 0.5 * g * s
+                act[i] = False
+            elif act[i]:
+                act[i] = coarse[i] or (abs(c - x) >= xtol and bhi - blo >= xtol and _fin(g))
+            cs[i] = c
+        live = [i for i in range(k) if act[i]]
+        if not live:
+            break
+        pts: list[float] = []
+        for i in live:
+            c = cs[i]
+            pts += [c - h, c, c + h]
+        S = fun(pts)
+        for m, i in enumerate(live):
+            fm, c0, fp = S[3 * m], S[3 * m + 1], S[3 * m + 2]
+            c, x = cs[i], xs[i]
+            gc, Hc = _derivs_one(fm, c0, fp, h)
+            better = c0 <= fxs[i] or resample[i]
+            if (not better and c > x) or (better and gc > 0.0):
+                bhis[i] = c
+            if (not better and c < x) or (better and gc < 0.0):
+                blos[i] = c
+            if better:
+                xs[i], fxs[i], gs[i], Hs[i] = c, c0, gc, Hc
+                coarse[i] = False
+            resample[i] = not better
+        for i in range(k):
+            if not act[i]:
+                resample[i] = False
+        evals += 3 * len(live)
+        iters += 1
+    j = _argmin(fxs)
+    return ScalarMinimum(xs[j], _NAN, fxs[j], iters, evals)
+
+
+def _minn(a: float, b: float) -> float:
+    """np.minimum: nan-propagating."""
+    if a != a or b != b:
+        return _NAN
+    return a if a <= b else b
+
+
+def _clip(v: float, lo: float, hi: float) -> float:
+    """np.clip (nan stays nan)."""
+    return lo if v < lo else (hi if v > hi else v)
+
+
+_Derivs2 = tuple[float, float, float, float, float]
+
+
+def _derivs_2d(S: list[float], hd: float, ha: float) -> _Derivs2:
+    """The 3x3 stencil's (row-major, d over rows) gd, ga, Hdd, Haa, Hda, as in minimize_2d."""
+    gd, Hdd = _derivs_one(S[1], S[4], S[7], hd)
+    ga, Haa = _derivs_one(S[3], S[4], S[5], ha)
+    Hda = _div(S[8] - S[6] - S[2] + S[0], 4.0 * hd * ha)
+    return gd, ga, Hdd, Haa, Hda
+
+
+def minimize_2d_one(
+    fun: Callable[[list[float], list[float]], list[float]], D: list[float], A: list[float], F: Array,
+    d_lo: float, d_hi: float, a_lo: float, a_hi: float, *, n_d: int, n_a: int, n_starts: int, step_d: float,
+    step_a: float, xtol_d: float, xtol_a: float, max_iter: int,
+) -> ScalarMinimum:
+    """:func:`minimize_2d` for one problem, from its grid ``(D, A) = grid_2d(...)`` and values ``F``.
+
+    ``F`` is an array of shape (n_d * n_a,) (d-major); ``fun(ds, alphas)`` returns the values at
+    lists of points (``+inf`` where infeasible, never nan).
+    """
+    Fl: list[float] = F.tolist()
+    Fa = F.reshape(n_d, n_a)
+    Fp = np.full((n_d + 2, n_a + 2), _INF)
+    Fp[1:-1, 1:-1] = Fa
+    loc = np.isfinite(Fa)
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            if di or dj:
+                loc &= Fa <= Fp[1 + di : n_d + 1 + di, 1 + dj : n_a + 1 + dj]
+    mins: list[int] = np.flatnonzero(loc).tolist()
+    mins.sort(key=Fl.__getitem__)
+    k = min(n_starts, n_d * n_a)
+    first = mins[0] if mins else 0
+    idx = mins[:k] + [first] * (k - min(k, len(mins)))
+    Fpl: list[list[float]] = Fp.tolist()
+    sd = max((d_hi - d_lo) / max(n_d - 1, 1), 1e-300)
+    sa = (a_hi - a_lo) / max(n_a - 1, 1)
+    sa = sa if sa > 0.0 else 1.0
+    hd = min(step_d, 0.25 * sd)
+    ha = step_a
+    alo, ahi = a_lo, a_hi
+    evals = n_d * n_a
+    iters = 0
+    tol_tr = 1e-3 * min(xtol_d, xtol_a)
+    st: list[list] = []  # per start: d, a, fx, tr, active, coarse, resample, [gd, ga, Hdd, Haa, Hda]
+    for i, o in enumerate(idx):
+        ii, jj = divmod(o, n_a)
+        Sg = [Fpl[ii + 1 + di][jj + 1 + dj] for di in (-1, 0, 1) for dj in (-1, 0, 1)]
+        gd, ga, Hdd, Haa, Hda = _derivs_2d(Sg, sd, sa)
+        if n_a == 1:
+            ga = 0.0
+        genuine = i == 0 or i < len(mins)
+        st.append([D[o], A[o], Fl[o], 1.0, _fin(Fl[o]) and genuine, True, not (_fin(gd) and _fin(ga)),
+                   [gd, ga, Hdd, Haa, Hda], 0.0, 0.0, 0.0, 0.0])
+    for _ in range(max_iter):
+        for s in st:
+            d, a, fx, tr, active, coarse, resample, (gd, ga, Hdd, Haa, Hda) = s[:8]
+            fixed_a = ((a <= alo + 1e-15) and ga > 0.0) or ((a >= ahi - 1e-15) and ga < 0.0) or ahi - alo <= 0.0
+            det = Hdd * Haa - Hda * Hda
+            pd = Hdd > 0.0 and det > 0.0
+            if fixed_a:
+                newton = Hdd > 0.0
+                nd = _nan_to_num(-_div(gd, Hdd) if Hdd > 0.0 else -_sign(gd) * sd)
+                na = 0.0
+            else:
+                newton = pd
+                if pd:
+                    nd = _nan_to_num(-_div(Haa * gd - Hda * ga, det))
+                    na = _nan_to_num(-_div(Hdd * ga - Hda * gd, det))
+                else:
+                    nd = _nan_to_num(-_sign(gd) * sd)
+                    na = _nan_to_num(-_sign(ga) * sa)
+            scale = _maxn(abs(nd) / sd, abs(na) / sa)
+            shrink = _div(tr, max(scale, 1e-300)) if scale > tr else 1.0
+            ua = a + na * shrink
+            ca = _clip(ua, alo, ahi)
+            clipped = ca != ua
+            if clipped:
+                nd_b = _clip(-_div(gd + Hda * (ca - a), Hdd) if Hdd > 0.0 else nd * shrink, -tr * sd, tr * sd)
+                cd = d + _nan_to_num(nd_b)
+            else:
+                cd = d + nd * shrink
+            resample = resample and coarse
+            if resample:
+                cd, ca = d, a
+            stepd, stepa = cd - d, ca - a
+            if (active and not coarse and not clipped and newton and shrink == 1.0 and abs(stepd) <= hd
+                    and abs(stepa) <= ha):  # the last, unevaluated step
+                s[0], s[1] = cd, ca
+                s[2] = fx + gd * stepd + ga * stepa + 0.5 * (
+                    Hdd * (stepd * stepd) + 2.0 * Hda * stepd * stepa + Haa * (stepa * stepa))
+                active = False
+            elif active:
+                small = abs(stepd) < xtol_d and abs(stepa) < xtol_a
+                active = coarse or (not small and tr * min(sd, sa) >= tol_tr)
+            s[4], s[6] = active, resample
+            s[8], s[9], s[10], s[11] = cd, ca, stepd, stepa
+        live = [s for s in st if s[4]]
+        if not live:
+            break
+        ds: list[float] = []
+        als: list[float] = []
+        for s in live:
+            cd, ca = s[8], s[9]
+            for dd in (cd - hd, cd, cd + hd):
+                ds += [dd, dd, dd]
+                als += [ca - ha, ca, ca + ha]
+        V = fun(ds, als)
+        for m, s in enumerate(live):
+            S = V[9 * m : 9 * m + 9]
+            fc = S[4]
+            better = fc <= s[2] or s[6]
+            stepd, stepa, tr = s[10], s[11], s[3]
+            used = _maxn(abs(stepd) / sd, abs(stepa) / sa)
+            if better:
+                s[0], s[1], s[2] = s[8], s[9], fc
+                s[7] = list(_derivs_2d(S, hd, ha))
+                if not s[6]:
+                    s[3] = _minn(1.0, _maxn(tr, 2.0 * used))
+                s[5] = False
+            else:
+                s[3] = 0.5 * used
+            s[6] = not better
+        for s in st:
+            if not s[4]:
+                s[6] = False
+        evals += 9 * len(live)
+        iters += 1
+    j = _argmin([s[2] for s in st])
+    return ScalarMinimum(st[j][0], st[j][1], st[j][2], iters, evals)

@@ -27,8 +27,10 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import Any, TypeVar
 
 import numpy as np
 from grasp_common.geometry import quat_from_matrix, rotation_x
@@ -46,9 +48,29 @@ from grasp_planner.errors import (
     ZeroAxisError,
 )
 from grasp_planner.objective import Objective, check_fingers
-from grasp_planner.optimizer import Minimum, SolverOptions, minimize_1d, minimize_2d, minimize_nelder_mead
-from grasp_planner.settings import ALPHA_MODES, PlannerConfig, load_planner_config
-from grasp_planner.wrapping import chain_params, wrap
+from grasp_planner.optimizer import (
+    Minimum,
+    SolverOptions,
+    grid_1d,
+    grid_2d,
+    minimize_1d,
+    minimize_1d_one,
+    minimize_2d,
+    minimize_2d_one,
+    minimize_nelder_mead,
+)
+from grasp_planner.settings import ALPHA_MODES, PlannerConfig, file_version, load_planner_config
+from grasp_planner.wrapping import (
+    FixedAlphaObjective,
+    FreeAlphaObjective,
+    GridTerms,
+    PointKernel,
+    chain_params,
+    grid_terms,
+    point_kernel,
+    wrap,
+    wrap_point,
+)
 
 Array = NDArray[np.float64]
 
@@ -205,63 +227,106 @@ class BatchPlan:
         if not self.ok[i]:
             return []
         x = self.aux
-        wl: list[str] = []
-        pen = self.tip_clearance[i] < 0.0
-        if pen.any():
-            wl.append(
-                "with DIP = PIP the fingertips would penetrate the object ("
-                + ", ".join(f"{fn} {-self.tip_clearance[i, k] * 1000:.1f} mm" for k, fn in enumerate(LONG_FINGERS) if pen[k])
-                + "); the real fingers stop at contact"
-            )
-        for j in np.nonzero(self.limit_violation[i])[0]:
-            v = self.joints[i, j]
-            side = f"< {math.degrees(x.lo[j]):.1f}" if v < x.lo[j] else f"> {math.degrees(x.hi[j]):.1f}"
-            wl.append(f"{JOINT_NAMES[j]} = {math.degrees(v):.1f} deg {side} deg: outside its limits (not clipped)")
-        if self.alpha_mode == "free":
-            a = self.alpha[i]
-            if a <= x.alpha_bounds[0] + 1e-9 or a >= x.alpha_bounds[1] - 1e-9:
-                wl.append(f"the optimal alpha lies on its bound ({math.degrees(a):.2f} deg)")
-            if abs(a - self.alpha_object[i]) > 1e-9:
-                wl.append(
-                    f"alpha free: the hand is rotated by {math.degrees(self.alpha_object[i] - a):.2f} deg about x_H "
-                    "relative to its mounting (an arm with a wrist is needed)"
-                )
-        if x.reach[i] < 0.0:
-            wl.append(
-                f"at this placement the {x.reference_finger} finger does not reach past the object's mid-plane "
-                f"({-x.reach[i] * 1000:.1f} mm short): the fingers do not enclose the object"
-            )
-        if self.d[i] - x.d_range[0] < 1e-6 or x.d_range[1] - self.d[i] < 1e-6:
-            wl.append("the optimum lies on the edge of the searched d interval")
-        return wl
+        return _warnings(self.tip_clearance[i].tolist(), np.nonzero(self.limit_violation[i])[0].tolist(),
+                         self.joints[i].tolist(), x.lo.tolist(), x.hi.tolist(), self.alpha_mode, float(self.alpha[i]),
+                         float(self.alpha_object[i]), x.alpha_bounds, float(x.reach[i]), x.reference_finger,
+                         float(self.d[i]), x.d_range)
 
     def plan(self, i: int) -> GraspPlan:
         """Object i's plan as a :class:`GraspPlan` (raises its error if it has none)."""
         err = self.errors[i]
         if err is not None:
             raise err
-        fingers = {}
-        for k, name in enumerate(LONG_FINGERS):
-            fingers[name] = FingerPlan(
-                name=name, abd=0.0, mcp=float(self.mcp[i, k]), pip=float(self.pip[i, k]), dip=float(self.pip[i, k]),
-                dip_geometric=float(self.dip_geometric[i, k]), tip_clearance=float(self.tip_clearance[i, k]),
-                dist_mcp=float(self.dist[i, k, 0]), dist_pip=float(self.dist[i, k, 1]),
-                dist_dip=float(self.dist[i, k, 2]), points_hand=self.points_hand[i, k].copy(),
-                points_world=self.points_world[i, k].copy(), in_objective=name in self.objective_fingers,
-            )
-        return GraspPlan(
+        return _assemble(
             d=float(self.d[i]), alpha=float(self.alpha[i]), objective=float(self.objective[i]),
             palm_offset=float(self.palm_offset[i]), cmc_world=self.cmc_world[i].copy(), R_WH=self.R_WH[i].copy(),
-            orientation_xyzw=self.orientation_xyzw[i].copy(),
-            joints={n: float(v) for n, v in zip(JOINT_NAMES, self.joints[i], strict=True)},
-            fingers=fingers,
-            limit_violations=[n for n, v in zip(JOINT_NAMES, self.limit_violation[i], strict=True) if v],
-            limits_enforced=self.limits_enforced, warnings=self.warnings_of(i),
-            iterations=int(self.iterations[i]), evaluations=int(self.evaluations[i]), solve_time=self.solve_time,
-            radius=float(self.radius[i]), center_world=self.center_world[i].copy(),
-            axis_world=self.axis_world[i].copy(), alpha_object=float(self.alpha_object[i]),
-            alpha_mode=self.alpha_mode, objective_fingers=self.objective_fingers,
+            orientation_xyzw=self.orientation_xyzw[i].copy(), joints=self.joints[i].tolist(),
+            violated=self.limit_violation[i].tolist(), mcp=self.mcp[i].tolist(), pip=self.pip[i].tolist(),
+            dip_geometric=self.dip_geometric[i].tolist(), tip_clearance=self.tip_clearance[i].tolist(),
+            dist=self.dist[i].tolist(), points_hand=self.points_hand[i].copy(), points_world=self.points_world[i].copy(),
+            limits_enforced=self.limits_enforced, warnings=self.warnings_of(i), iterations=int(self.iterations[i]),
+            evaluations=int(self.evaluations[i]), solve_time=self.solve_time, radius=float(self.radius[i]),
+            center_world=self.center_world[i].copy(), axis_world=self.axis_world[i].copy(),
+            alpha_object=float(self.alpha_object[i]), alpha_mode=self.alpha_mode, objective_fingers=self.objective_fingers,
         )
+
+
+def _warnings(
+    tip_clearance: list[float], violated: list[int], joints: list[float], lo: Sequence[float], hi: Sequence[float],
+    alpha_mode: str,
+    alpha: float, alpha_object: float, alpha_bounds: tuple[float, float], reach: float, reference_finger: str,
+    d: float, d_range: tuple[float, float],
+) -> list[str]:
+    """A plan's warnings (see :meth:`BatchPlan.warnings_of`); ``violated`` lists joint indices."""
+    wl: list[str] = []
+    pen = [k for k, c in enumerate(tip_clearance) if c < 0.0]
+    if pen:
+        wl.append(
+            "with DIP = PIP the fingertips would penetrate the object ("
+            + ", ".join(f"{LONG_FINGERS[k]} {-tip_clearance[k] * 1000:.1f} mm" for k in pen)
+            + "); the real fingers stop at contact"
+        )
+    for j in violated:
+        v = joints[j]
+        side = f"< {math.degrees(lo[j]):.1f}" if v < lo[j] else f"> {math.degrees(hi[j]):.1f}"
+        wl.append(f"{JOINT_NAMES[j]} = {math.degrees(v):.1f} deg {side} deg: outside its limits (not clipped)")
+    if alpha_mode == "free":
+        if alpha <= alpha_bounds[0] + 1e-9 or alpha >= alpha_bounds[1] - 1e-9:
+            wl.append(f"the optimal alpha lies on its bound ({math.degrees(alpha):.2f} deg)")
+        if abs(alpha - alpha_object) > 1e-9:
+            wl.append(
+                f"alpha free: the hand is rotated by {math.degrees(alpha_object - alpha):.2f} deg about x_H "
+                "relative to its mounting (an arm with a wrist is needed)"
+            )
+    if reach < 0.0:
+        wl.append(
+            f"at this placement the {reference_finger} finger does not reach past the object's mid-plane "
+            f"({-reach * 1000:.1f} mm short): the fingers do not enclose the object"
+        )
+    if d - d_range[0] < 1e-6 or d_range[1] - d < 1e-6:
+        wl.append("the optimum lies on the edge of the searched d interval")
+    return wl
+
+
+def _assemble(
+    *, d: float, alpha: float, objective: float, palm_offset: float, cmc_world: Array, R_WH: Array,
+    orientation_xyzw: Array, joints: list[float], violated: list[bool], mcp: list[float], pip: list[float],
+    dip_geometric: list[float], tip_clearance: list[float], dist: list[list[float]], points_hand: Array,
+    points_world: Array, limits_enforced: bool, warnings: list[str], iterations: int, evaluations: int,
+    solve_time: float, radius: float, center_world: Array, axis_world: Array, alpha_object: float, alpha_mode: str,
+    objective_fingers: tuple[str, ...],
+) -> GraspPlan:
+    """A :class:`GraspPlan` from one object's numbers (per-finger lists in LONG_FINGERS order; the
+    arrays become the plan's own: pass copies)."""
+    fingers = {}
+    for k, name in enumerate(LONG_FINGERS):
+        dk = dist[k]
+        fingers[name] = _new(FingerPlan, {
+            "name": name, "abd": 0.0, "mcp": mcp[k], "pip": pip[k], "dip": pip[k], "dip_geometric": dip_geometric[k],
+            "tip_clearance": tip_clearance[k], "dist_mcp": dk[0], "dist_pip": dk[1], "dist_dip": dk[2],
+            "points_hand": points_hand[k], "points_world": points_world[k], "in_objective": name in objective_fingers,
+        })
+    return _new(GraspPlan, {
+        "d": d, "alpha": alpha, "objective": objective, "palm_offset": palm_offset, "cmc_world": cmc_world, "R_WH": R_WH,
+        "orientation_xyzw": orientation_xyzw, "joints": dict(zip(JOINT_NAMES, joints, strict=True)), "fingers": fingers,
+        "limit_violations": [n for n, v in zip(JOINT_NAMES, violated, strict=True) if v],
+        "limits_enforced": limits_enforced, "warnings": warnings, "iterations": iterations, "evaluations": evaluations,
+        "solve_time": solve_time, "radius": radius, "center_world": center_world, "axis_world": axis_world,
+        "alpha_object": alpha_object, "alpha_mode": alpha_mode, "objective_fingers": objective_fingers,
+    })
+
+
+_T = TypeVar("_T")
+
+
+def _new(cls: type[_T], values: dict[str, Any]) -> _T:
+    """``cls(**values)`` for the plain frozen dataclasses FingerPlan and GraspPlan, ~6x faster:
+    their generated ``__init__`` only stores each field (via ``object.__setattr__``), so the
+    instance's ``__dict__`` is filled directly. ``values`` must name every field (checked by
+    test_grasp_planner_speed_equivalence.py)."""
+    obj = object.__new__(cls)
+    obj.__dict__.update(values)
+    return obj
 
 
 # -- input checks -----------------------------------------------------------------------------
@@ -375,20 +440,31 @@ class _HandData:
     kref: int  # index of the reference finger among LONG_FINGERS
     y_ref: float
     quat: Array  # (4,) orientation of the mounted hand, R_WH
+    # The same as Python floats, for the single-object path.
+    lo_list: list[float]
+    hi_list: list[float]
+    thumb_list: list[float]
+    R_rows: list[list[float]]  # R_WH
+    t: tuple[float, ...]
 
 
 @lru_cache(maxsize=16)
 def _hand_data(hand: HandModel) -> _HandData:
     z = hand.mcp_positions[:, 2]
     reach = float(np.sum(hand.a))
+    lo = [hand.limits_of(j)[0] for j in JOINT_NAMES]
+    hi = [hand.limits_of(j)[1] for j in JOINT_NAMES]
+    thumb = [hand.thumb_posture[j] for j in JOINTS]
     return _HandData(
         d_range=(float(z.min() - reach), float(z.max() + reach)),
-        lo=np.array([hand.limits_of(j)[0] for j in JOINT_NAMES]),
-        hi=np.array([hand.limits_of(j)[1] for j in JOINT_NAMES]),
-        thumb=np.array([hand.thumb_posture[j] for j in JOINTS]),
+        lo=np.array(lo),
+        hi=np.array(hi),
+        thumb=np.array(thumb),
         kref=LONG_FINGERS.index(hand.reference_finger),
         y_ref=hand.y_ref,
         quat=quat_from_matrix(hand.R_WH),
+        lo_list=[float(v) for v in lo], hi_list=[float(v) for v in hi], thumb_list=[float(v) for v in thumb],
+        R_rows=hand.R_WH.tolist(), t=tuple(float(v) for v in hand.t),
     )
 
 
@@ -497,6 +573,32 @@ def _solve_chunk(
 
 
 # -- public API -------------------------------------------------------------------------------
+@lru_cache(maxsize=8)
+def _hand_version(path: str, version: tuple[str, int, int, int]) -> HandModel:
+    return load_hand(path)
+
+
+def _load_hand(path: str) -> HandModel:
+    """:func:`load_hand`, cached until the file changes (one HandModel, so its per-hand caches hold)."""
+    version = file_version(path)
+    if version is None:  # missing or unreadable: let the loader raise its ConfigError
+        return load_hand(path)
+    return _hand_version(path, version)
+
+
+@lru_cache(maxsize=64)
+def _fingers_cached(fingers: tuple[str, ...]) -> tuple[str, ...]:
+    return check_fingers(fingers)
+
+
+def _fingers(fingers: tuple[str, ...]) -> tuple[str, ...]:
+    """:func:`check_fingers`, cached."""
+    try:
+        return _fingers_cached(fingers)
+    except TypeError:  # unhashable names: validate without the cache
+        return check_fingers(fingers)
+
+
 def _resolve(
     hand: HandModel | None,
     config: PlannerConfig | None,
@@ -507,12 +609,12 @@ def _resolve(
     solver: SolverOptions | None,
 ) -> tuple[HandModel, PlannerConfig, str, tuple[float, float], tuple[str, ...], bool, SolverOptions]:
     cfg = config if config is not None else load_planner_config()
-    hd = hand if hand is not None else load_hand(cfg.hand_file)
+    hd = hand if hand is not None else _load_hand(cfg.hand_file)
     mode = cfg.alpha_mode if alpha_mode is None else alpha_mode
     if mode not in ALPHA_MODES:
         raise PlanningError(f"alpha_mode must be 'fixed' or 'free', got {mode!r}")
     bounds = _check_bounds(cfg.alpha_bounds if alpha_bounds is None else alpha_bounds)
-    fs = check_fingers(cfg.fingers if fingers is None else tuple(fingers))
+    fs = _fingers(cfg.fingers if fingers is None else tuple(fingers))
     enf = cfg.enforce_limits if enforce_limits is None else bool(enforce_limits)
     return hd, cfg, mode, bounds, fs, enf, (cfg.solver if solver is None else solver)
 
@@ -671,20 +773,159 @@ def plan_grasp(
 ) -> GraspPlan:
     """Plan one cylindrical grasp; arguments as :func:`plan_batch` for a single object.
 
+    The same plan as ``plan_batch(...).plan(0)`` (equal within a few units in the last place):
+    the Newton method without enforced limits runs a single-object path (Python scalars and a
+    few numpy calls, the same grid, starts and iterations); everything else, and every request
+    that raises, goes through :func:`plan_batch`.
+
     Raises
     ------
     PlanningError
         Its subclasses NonFiniteInputError, InputShapeError, InvalidRadiusError (r <= 0 or too large to wrap),
         ZeroAxisError, AxisOrientationError, AlphaBoundsError, FingerSetError, NoGraspError.
     """
+    t_start = time.perf_counter()
     if np.ndim(center_world) != 1:
         raise InputShapeError(f"the object's centre must be a 3-vector, got shape {np.shape(center_world)}")
     if np.ndim(axis_world) != 1:
         raise InputShapeError(f"the object's axis must be a 3-vector, got shape {np.shape(axis_world)}")
     if np.ndim(radius) != 0:
         raise InputShapeError(f"the radius must be a single number in metres, got {radius!r}")
+    resolved = _resolve(hand, config, alpha_mode, alpha_bounds, fingers, enforce_limits, solver)
+    plan = _plan_one(t_start, resolved, center_world, axis_world, radius)
+    if plan is not None:
+        return plan
     batch = plan_batch(
         hand, center_world, axis_world, radius, alpha_mode=alpha_mode, alpha_bounds=alpha_bounds, fingers=fingers,
         enforce_limits=enforce_limits, config=config, solver=solver,
     )
     return batch.plan(0)
+
+
+# -- the single-object path -------------------------------------------------------------------
+@lru_cache(maxsize=16)
+def _grid_1d(lo: float, hi: float, n: int) -> tuple[list[float], Array]:
+    """minimize_1d's grid as a list and as a complex array (for the kernel)."""
+    X = grid_1d(lo, hi, n)
+    Xc = np.array(X, dtype=complex)
+    Xc.setflags(write=False)
+    return X, Xc
+
+
+@lru_cache(maxsize=16)
+def _grid_2d(
+    K: PointKernel, d_lo: float, d_hi: float, a_lo: float, a_hi: float, n_d: int, n_a: int
+) -> tuple[list[float], list[float], GridTerms]:
+    """minimize_2d's grid as lists, and its radius-independent kernel terms."""
+    D, A = grid_2d(d_lo, d_hi, a_lo, a_hi, n_d, n_a)
+    return D.tolist(), A.tolist(), grid_terms(K, D, A)
+
+
+def _plan_one(
+    t_start: float,
+    resolved: tuple[HandModel, PlannerConfig, str, tuple[float, float], tuple[str, ...], bool, SolverOptions],
+    center_world: ArrayLike,
+    axis_world: ArrayLike,
+    radius: float,
+) -> GraspPlan | None:
+    """:func:`plan_batch` for one object, step for step in Python scalars (see :func:`plan_grasp`).
+
+    Returns None for what it does not handle (enforced limits, Nelder-Mead) and for every request
+    :func:`plan_batch` would reject or find no grasp for, so that plan_batch raises its error.
+    """
+    hd, cfg, mode, bounds, fs, enf, s = resolved
+    if enf or s.method != "newton":
+        return None
+    try:
+        c = np.array(center_world, dtype=float)
+        ax = np.array(axis_world, dtype=float)
+        r = float(np.array(radius, dtype=float))
+    except (TypeError, ValueError):
+        return None
+    if c.shape != (3,) or ax.shape != (3,):
+        return None
+    ux, uy, uz = ax.tolist()
+    isfinite = math.isfinite
+    if not (isfinite(ux) and isfinite(uy) and isfinite(uz) and np.isfinite(c).all() and isfinite(r) and r > 0.0):
+        return None
+    norm = math.sqrt((ux * ux + uz * uz) + uy * uy)  # the order of np.einsum's sum of three squares
+    if norm < _ZERO_AXIS:
+        return None
+    ux, uy, uz = ux / norm, uy / norm, uz / norm
+    hdat = _hand_data(hd)
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = hdat.R_rows
+    # object_alpha: u_H = R_WH^T u
+    h0 = ux * r00 + uy * r10 + uz * r20
+    h1 = ux * r01 + uy * r11 + uz * r21
+    h2 = ux * r02 + uy * r12 + uz * r22
+    if abs(h0) > math.sin(cfg.axis_plane_tolerance):
+        return None
+    sgn = -1.0 if h1 < 0.0 else 1.0
+    alpha_obj = math.atan2(sgn * h2, sgn * h1)
+    if alpha_obj <= -math.pi / 2 + 1e-15:
+        alpha_obj += math.pi
+    if mode == "fixed" and not bounds[0] - 1e-12 <= alpha_obj <= bounds[1] + 1e-12:
+        return None
+    if r > max_radius(hd):
+        return None
+
+    d_lo, d_hi = hdat.d_range
+    K = point_kernel(hd, fs)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        if mode == "fixed":
+            X, Xc = _grid_1d(d_lo, d_hi, s.grid_d)
+            obj = FixedAlphaObjective(K, alpha_obj, r)
+            m = minimize_1d_one(obj, X, obj.values(Xc).tolist(), d_lo, d_hi, n_starts=s.n_starts, step=s.fd_step_d,
+                                xtol=s.xtol_d, max_iter=s.max_iter)
+            d, alpha = m.x, alpha_obj
+        else:
+            D, A, terms = _grid_2d(K, d_lo, d_hi, bounds[0], bounds[1], s.grid_d, s.grid_alpha)
+            obj2 = FreeAlphaObjective(K, r)
+            m = minimize_2d_one(obj2, D, A, obj2.grid(terms), d_lo, d_hi, bounds[0], bounds[1], n_d=s.grid_d,
+                                n_a=s.grid_alpha, n_starts=s.n_starts, step_d=s.fd_step_d, step_a=s.fd_step_alpha,
+                                xtol_d=s.xtol_d, xtol_a=s.xtol_alpha, max_iter=s.max_iter)
+            d, alpha = m.x, m.alpha
+    if not isfinite(m.f):
+        return None
+    w = wrap_point(chain_params(hd), d, alpha, r)
+    if not w.feasible:
+        return None
+
+    t = hdat.t
+    f = 0.0
+    for k, name in enumerate(LONG_FINGERS):
+        if name in fs:
+            Dk = w.D[k]
+            f += (Dk[0] + Dk[1] + Dk[2]) - 3.0 * r
+    kref = hdat.kref
+    tip_x = w.tip_geometric[kref][0]
+    reach = (tip_x if isfinite(tip_x) else w.points[kref][3][0]) - (r + t[0])
+    if mode == "free":
+        R = hd.R_WH @ rotation_x(alpha_obj - alpha)
+        quat = quat_from_matrix(R)
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+    else:
+        R = hd.R_WH.copy()
+        quat = hdat.quat.copy()
+    o0, o1, o2 = r + t[0], hdat.y_ref, d
+    cx, cy, cz = c.tolist()
+    cmc = np.array([cx - (r00 * o0 + r01 * o1 + r02 * o2), cy - (r10 * o0 + r11 * o1 + r12 * o2),
+                    cz - (r20 * o0 + r21 * o1 + r22 * o2)])
+    pts = np.array(w.points)
+    pts_w = pts @ R.T + cmc
+    joints = hdat.thumb_list[:]
+    for k in range(len(LONG_FINGERS)):
+        joints += (0.0, w.mcp[k], w.pip[k], w.pip[k])
+    tol = cfg.limit_tolerance
+    viol = [v < lo - tol or v > hi + tol for v, lo, hi in zip(joints, hdat.lo_list, hdat.hi_list, strict=True)]
+    warnings = _warnings(w.tip_clearance, [j for j, v in enumerate(viol) if v], joints, hdat.lo_list, hdat.hi_list,
+                         mode, alpha, alpha_obj, bounds, reach, hd.reference_finger, d, hdat.d_range)
+    dist = [[Dk[0] - r, Dk[1] - r, Dk[2] - r] for Dk in w.D]
+    return _assemble(
+        d=d, alpha=alpha, objective=f, palm_offset=r + t[0], cmc_world=cmc, R_WH=R, orientation_xyzw=quat,
+        joints=joints, violated=viol, mcp=w.mcp, pip=w.pip, dip_geometric=w.dip_geometric,
+        tip_clearance=w.tip_clearance, dist=dist, points_hand=pts, points_world=pts_w, limits_enforced=False,
+        warnings=warnings, iterations=m.iterations, evaluations=m.evaluations,
+        solve_time=time.perf_counter() - t_start, radius=r, center_world=c, axis_world=np.array([ux, uy, uz]),
+        alpha_object=alpha_obj, alpha_mode=mode, objective_fingers=fs,
+    )

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
-from grasp_common.config import ConfigError, node_parameters
+from grasp_common.config import ConfigError, ParamReader, node_parameters, resolve
 from grasp_common.hand_model import LONG_FINGERS
 
 from grasp_planner.optimizer import SolverOptions
@@ -63,24 +63,8 @@ class PlannerConfig:
             Naming the missing or invalid parameter.
         """
 
-        def get(key: str) -> Any:
-            if key not in params:
-                raise ConfigError(f"{source}: missing parameter '{key}'")
-            return params[key]
-
-        def num(key: str, positive: bool = False) -> float:
-            v = get(key)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ConfigError(f"{source}: parameter '{key}' must be a finite number, got {v!r}")
-            if positive and v <= 0:
-                raise ConfigError(f"{source}: parameter '{key}' must be > 0, got {v!r}")
-            return float(v)
-
-        def integer(key: str) -> int:
-            v = get(key)
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise ConfigError(f"{source}: parameter '{key}' must be an integer, got {v!r}")
-            return int(v)
+        rd = ParamReader(params, source)
+        get, num, integer = rd.get, rd.number, rd.integer
 
         raw_fingers = get("fingers")
         if isinstance(raw_fingers, str):
@@ -125,11 +109,50 @@ class PlannerConfig:
         )
 
 
+# Resolving a config name (grasp_common.config.resolve) searches folders: ~50 us. Its result is
+# memoized per (name, working directory, GRASP_CONFIG_DIR); the file's stat is checked each call.
+_RESOLVED: dict[tuple[str, str, str | None], str] = {}
+
+
+def file_version(path: str | os.PathLike[str]) -> tuple[str, int, int, int] | None:
+    """``(resolved path, mtime_ns, size, inode)`` of a config file; None if it cannot be stat'ed.
+
+    A cache keyed on this reloads a file whenever it changes.
+    """
+    name = os.fspath(path)
+    try:
+        key = (name, os.getcwd(), os.environ.get("GRASP_CONFIG_DIR"))
+    except OSError:  # the working directory was removed
+        return None
+    resolved = _RESOLVED.get(key)
+    if resolved is None:
+        try:
+            resolved = str(resolve(name))
+        except ConfigError:
+            return None
+        if len(_RESOLVED) > 256:
+            _RESOLVED.clear()
+        _RESOLVED[key] = resolved
+    try:
+        st = os.stat(resolved)
+    except OSError:
+        _RESOLVED.pop(key, None)
+        return None
+    return resolved, st.st_mtime_ns, st.st_size, st.st_ino
+
+
 @lru_cache(maxsize=8)
-def _load(path: str) -> PlannerConfig:
+def _load(path: str, version: tuple[str, int, int, int] | None) -> PlannerConfig:
     return PlannerConfig.from_parameters(node_parameters(path, NODE_NAME), source=path)
 
 
 def load_planner_config(path: str | os.PathLike[str] = "planner.yaml") -> PlannerConfig:
-    """Read the planner's settings from a ROS parameter file (``config/planner.yaml``)."""
-    return _load(str(path))
+    """Read the planner's settings from a ROS parameter file (``config/planner.yaml``).
+
+    Cached: the file is read again only when it changes (modification time, size, inode).
+    """
+    name = os.fspath(path)
+    version = file_version(name)
+    if version is None:  # missing or unreadable: let the loader raise its ConfigError
+        return PlannerConfig.from_parameters(node_parameters(name, NODE_NAME), source=name)
+    return _load(name, version)

@@ -22,8 +22,10 @@ sin rho sin a sin theta)|``, so ``q_next = q + a lambda w``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any, NamedTuple
 
 import numpy as np
 from grasp_common.hand_model import LONG_FINGERS, HandModel
@@ -236,3 +238,332 @@ def wrap(p: ChainParams, d: ArrayLike, alpha: ArrayLike, r: ArrayLike) -> Wrap:
     tip_g = points[..., 2, :] + p.a[2] * (np.cos(ph) * zh + np.sin(ph) * h[:, 0, :])
     feasible = np.all(ok, axis=0)
     return Wrap(phi, Dall, points, mcp_s, pip_s, dip_g, tip_clear, tip_g, feasible)
+
+
+# -- one object, few numpy calls: the single-plan hot path ------------------------------------
+# A single plan evaluates f at a grid and at a few stencils of one object: a few dozen points, so
+# each numpy call costs its fixed overhead (~0.3 us), not its arithmetic. The kernel below
+# therefore uses as few calls as possible: the projected joint is the complex number
+# q = q1 + i q2, the (unnormalized) tangent direction of the next link is W = q (T + i R)
+# (-W / |q|^2 is the hot path's (sin theta, cos theta) as a complex number), the lift-back factor
+# comes from |alpha W + beta conj(W)| with per-finger complex constants, and the next joint is
+# q - (2 a cos(a) cos(rho) / |alpha W + beta conj(W)|) W. Same geometry as :func:`objective_terms`,
+# equal to it within a few units in the last place.
+
+
+@dataclass(frozen=True, eq=False)
+class PointKernel:
+    """Per-(hand, finger set) constants of the single-object kernel (see :func:`point_kernel`).
+
+    Attributes
+    ----------
+    p : ChainParams
+    mx0, my, mz, cr, sr : tuple of float
+        Per finger: MCP x minus t0, MCP y minus y_ref, MCP z, cos rho, sin rho.
+    always_feasible : bool
+        Every point of every object is feasible for this hand (each joint clears its cylinder by
+        construction: ``t0 >= t1 >= t2`` relative to the MCP x offsets), so the kernel skips the
+        clearance tests; :func:`objective_terms` then finds every point feasible too.
+    no_clamp : bool
+        Moreover every joint lies well outside the next tangent's circle (``t0 > t1 > t2`` by more
+        than 1 um), so ``D^2 - R^2 > 0`` and the kernel needs no ``max(., 0)`` before the root.
+    """
+
+    p: ChainParams
+    mx0: tuple[float, ...]
+    my: tuple[float, ...]
+    mz: tuple[float, ...]
+    cr: tuple[float, ...]
+    sr: tuple[float, ...]
+    mz_col: Array  # (F, 1)
+    my_col: Array
+    cr_col: Array
+    sr_col: Array
+    mx0_col: Array
+    a1cr2: Array  # (F, 1): 2 a1 cos rho
+    a2cr2: Array
+    always_feasible: bool
+    no_clamp: bool
+
+
+@lru_cache(maxsize=64)
+def _point_kernel(p: ChainParams) -> PointKernel:
+    t = [float(v) for v in p.t]
+    mx0 = tuple(float(v) - t[0] for v in p.mcp[:, 0])
+    my = tuple(float(v) - p.y_ref for v in p.mcp[:, 1])
+    mz = tuple(float(v) for v in p.mcp[:, 2])
+    cr = tuple(float(v) for v in p.cr)
+    sr = tuple(float(v) for v in p.sr)
+
+    def col(v: tuple[float, ...] | Array) -> Array:
+        c = np.array(v, dtype=float).reshape(-1, 1)
+        c.setflags(write=False)
+        return c
+
+    # |q1| = r + t0 - (MCP x) >= r + max(t0, t1) at the MCP; a joint on a tangent to r + t_k lies
+    # at least r + t_k from the axis, so t1 >= t2 clears the PIP and the DIP.
+    feasible = bool(len(mx0) > 0 and all(-m >= max(t[0], t[1]) for m in mx0) and t[1] >= t[2])
+    no_clamp = feasible and min(-m for m in mx0) - t[1] > 1e-6 and t[1] - t[2] > 1e-6
+    return PointKernel(
+        p, mx0, my, mz, cr, sr, col(mz), col(my), col(cr), col(sr), col(mx0),
+        col(2.0 * float(p.a[0]) * p.cr), col(2.0 * float(p.a[1]) * p.cr), feasible, no_clamp,
+    )
+
+
+def point_kernel(hand: HandModel, fingers: tuple[str, ...]) -> PointKernel:
+    """The single-object kernel's constants for ``hand``'s ``fingers`` (cached)."""
+    return _point_kernel(chain_params(hand, fingers))
+
+
+def _kernel_core(
+    K: PointKernel, q: NDArray[Any], al: NDArray[Any], be: NDArray[Any], ac1: Array, ac2: Array, r: float
+) -> Array:
+    """f (shape (m,)) from the projected MCPs ``q`` (F, m) and the lift-back constants.
+
+    ``al``, ``be``: ``cos a + cos rho + i sin a sin rho`` and ``cos a - cos rho + i sin a sin rho``;
+    ``ac1``, ``ac2``: ``2 a_k cos a cos rho`` (real or complex; all broadcast against (F, m)).
+    """
+    t = K.p.t
+    D, q = _kernel_step(K, q, r + t[1], al, be, ac1)
+    D1, q = _kernel_step(K, q, r + t[2], al, be, ac2)
+    D2 = np.abs(q)
+    f: Array = np.add.reduce(((D + D1) + D2) - np.array(3.0 * r), 0)
+    if not K.always_feasible:
+        ok = D >= r + (max(t[0], t[1]) - CLEARANCE_TOL)
+        ok &= D1 >= r + (max(t[1], t[2]) - CLEARANCE_TOL)
+        ok &= D2 >= r + (t[2] - CLEARANCE_TOL)
+        ok = np.logical_and.reduce(ok, 0)
+        if not ok.all():
+            f[~ok] = np.inf
+    return f
+
+
+_ZERO = np.array(0.0)
+
+
+def _kernel_step(
+    K: PointKernel, q: NDArray[Any], R: float, al: NDArray[Any], be: NDArray[Any], ac: Array
+) -> tuple[Array, NDArray[Any]]:
+    """One link of :func:`_kernel_core`: the joint's distance from the axis and the next joint."""
+    D: Array = np.abs(q)
+    if K.no_clamp:
+        T = np.sqrt(D * D - np.array(R * R))
+    else:
+        T = np.sqrt(np.maximum(D * D - np.array(R * R), _ZERO))
+    W = q * (T + np.array(1j * R))
+    return D, q - (ac / np.abs(al * W + be * W.conjugate())) * W
+
+
+_Finger = tuple[complex, complex, complex, float, float]
+
+
+def _fingers_at(K: PointKernel, ca: float, sa: float, r: float) -> list[_Finger]:
+    """Per finger: ``q1 + i (z cos a - y sin a)`` (the MCP's projection at d = 0), ``alpha``,
+    ``beta``, ``2 a1 cos a cos rho``, ``2 a2 cos a cos rho`` (see :func:`_kernel_core`)."""
+    a1, a2 = 2.0 * float(K.p.a[0]) * ca, 2.0 * float(K.p.a[1]) * ca
+    return [(complex(m0 - r, z * ca - y * sa), complex(ca + c, sa * s), complex(ca - c, sa * s), a1 * c, a2 * c)
+            for m0, y, z, c, s in zip(K.mx0, K.my, K.mz, K.cr, K.sr, strict=True)]
+
+
+def _python_values(K: PointKernel, fingers: list[_Finger], ica: complex, ds: list[float], r: float) -> list[float]:
+    """:func:`_kernel_core` in Python complex arithmetic, one point at a time (for a few points)."""
+    t = K.p.t
+    R1, R2 = r + float(t[1]), r + float(t[2])
+    RR1, RR2, z1, z2, r3 = R1 * R1, R2 * R2, 1j * R1, 1j * R2, 3.0 * r
+    check = not K.always_feasible
+    if check:
+        th0 = r + (max(float(t[0]), float(t[1])) - CLEARANCE_TOL)
+        th1 = r + (max(float(t[1]), float(t[2])) - CLEARANCE_TOL)
+        th2 = r + (float(t[2]) - CLEARANCE_TOL)
+    sqrt = math.sqrt
+    out = []
+    for d in ds:
+        idd = ica * d
+        tot = 0.0
+        ok = True
+        try:
+            for base, al, be, ac1, ac2 in fingers:
+                q = base - idd
+                D0 = abs(q)
+                s = D0 * D0 - RR1
+                W = q * ((sqrt(s) if s > 0.0 else 0.0) + z1)
+                q = q - (ac1 / abs(al * W + be * W.conjugate())) * W
+                D1 = abs(q)
+                s = D1 * D1 - RR2
+                W = q * ((sqrt(s) if s > 0.0 else 0.0) + z2)
+                q = q - (ac2 / abs(al * W + be * W.conjugate())) * W
+                D2 = abs(q)
+                tot += ((D0 + D1) + D2) - r3
+                if check and not (D0 >= th0 and D1 >= th1 and D2 >= th2):
+                    ok = False
+        except ZeroDivisionError:  # a joint on the axis: numpy's nan, infeasible
+            ok = False
+        out.append(tot if ok else math.inf)
+    return out
+
+
+class FixedAlphaObjective:
+    """``f(d)`` of one object at a fixed alpha (radius r), ``+inf`` where infeasible.
+
+    Equals :func:`objective` within a few units in the last place. :meth:`values` evaluates many
+    points with numpy, calling the object evaluates a short list of points in Python.
+    """
+
+    __slots__ = ("_K", "_r", "_fingers", "_ica", "_cols")
+
+    def __init__(self, K: PointKernel, alpha: float, r: float) -> None:
+        ca, sa = math.cos(alpha), math.sin(alpha)
+        self._K, self._r = K, r
+        self._fingers = _fingers_at(K, ca, sa, r)
+        self._ica = 1j * ca
+        self._cols: tuple[Array, ...] | None = None
+
+    def values(self, d: Array) -> Array:
+        """f at the d values of a complex array (imaginary parts zero), shape (m,)."""
+        if self._cols is None:
+            cols = np.array(self._fingers, dtype=complex)  # (F, 5)
+            self._cols = tuple(cols[:, j : j + 1] for j in range(5))
+        base, al, be, ac1, ac2 = self._cols
+        return _kernel_core(self._K, base - d * np.array(self._ica), al, be, ac1, ac2, self._r)
+
+    def __call__(self, d: list[float]) -> list[float]:
+        return _python_values(self._K, self._fingers, self._ica, d, self._r)
+
+
+class FreeAlphaObjective:
+    """``f(d, alpha)`` of one object (radius r), ``+inf`` where infeasible.
+
+    :meth:`grid` evaluates a grid whose radius-independent terms (:func:`grid_terms`) are cached;
+    calling the object evaluates a short list of points in Python.
+    """
+
+    __slots__ = ("_K", "_r", "_q1")
+
+    def __init__(self, K: PointKernel, r: float) -> None:
+        self._K, self._r = K, r
+        self._q1 = (K.mx0_col - r).astype(complex)
+
+    def __call__(self, d: list[float], alpha: list[float]) -> list[float]:
+        out = [0.0] * len(d)
+        groups: dict[float, list[int]] = {}
+        for j, a in enumerate(alpha):
+            groups.setdefault(a, []).append(j)
+        for a, js in groups.items():
+            ca = math.cos(a)
+            vals = _python_values(self._K, _fingers_at(self._K, ca, math.sin(a), self._r), 1j * ca, [d[j] for j in js],
+                                  self._r)
+            for j, v in zip(js, vals, strict=True):
+                out[j] = v
+        return out
+
+    def grid(self, terms: GridTerms) -> Array:
+        """f at the points of ``terms`` (from :func:`grid_terms`), shape (m,)."""
+        return _kernel_core(self._K, terms[0] + self._q1, *terms[1:], self._r)
+
+
+GridTerms = tuple[NDArray[Any], NDArray[Any], NDArray[Any], Array, Array]  # three complex, two real
+
+
+def grid_terms(K: PointKernel, d: Array, alpha: Array) -> GridTerms:
+    """The radius-independent terms of :class:`FreeAlphaObjective` at the points ``(d[j], alpha[j])``.
+
+    The caller computes them once per grid; :meth:`FreeAlphaObjective.grid` adds the radius.
+    """
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    ssr = sa * K.sr_col  # (F, m)
+    return (1j * ((K.mz_col - d) * ca - K.my_col * sa), (ca + K.cr_col) + 1j * ssr, (ca - K.cr_col) + 1j * ssr,
+            K.a1cr2 * ca, K.a2cr2 * ca)
+
+
+class PointWrap(NamedTuple):
+    """:func:`wrap` at one point, as Python floats; per finger of the ChainParams (lists of F).
+
+    ``D`` is [MCP, PIP, DIP, TIP] distances from the axis, ``points`` the MCP, PIP, DIP and
+    commanded TIP as [x, y, z] lists, ``tip_geometric`` an [x, y, z] list (nan if it does not exist).
+    """
+
+    mcp: list[float]
+    pip: list[float]
+    dip_geometric: list[float]
+    tip_clearance: list[float]
+    D: list[list[float]]
+    points: list[list[list[float]]]
+    tip_geometric: list[list[float]]
+    feasible: bool
+
+
+@lru_cache(maxsize=64)
+def _scalar_params(p: ChainParams) -> tuple[tuple[tuple[float, ...], ...], tuple[float, ...], tuple[float, ...]]:
+    fingers = tuple((float(m[0]), float(m[1]), float(m[2]), float(m[1]) - p.y_ref, float(c), float(s))
+                    for m, c, s in zip(p.mcp, p.cr, p.sr, strict=True))
+    return fingers, tuple(float(v) for v in p.t), tuple(float(v) for v in p.a)
+
+
+def _link_step(
+    q1: float, q2: float, R: float, a: float, ca: float, cr: float, srsa: float
+) -> tuple[float, float, float, float]:
+    """One step of the chain at one point, in Python floats: from the joint at (q1, q2) of the
+    projected plane, its distance D from the axis, the angle phi of the link tangent to the circle
+    of radius R, and the next joint after a link of length ``a`` (the same joint when ``a`` is 0)."""
+    s2 = q1 * q1 + q2 * q2
+    T = math.sqrt(max(s2 - R * R, 0.0))
+    u1, u2 = q1 / s2, q2 / s2
+    cth = -(u2 * T + u1 * R)
+    sth = u2 * R - u1 * T
+    A = ca * sth
+    Bc = cr * cth + srsa * sth
+    if a:
+        lam = (a * ca * cr) / math.sqrt(A * A + Bc * Bc)
+        q1, q2 = q1 + lam * sth, q2 + lam * cth
+    return math.sqrt(s2), math.atan2(A, Bc), q1, q2
+
+
+def wrap_point(p: ChainParams, d: float, alpha: float, r: float) -> PointWrap:
+    """:func:`wrap` at one ``(d, alpha, r)`` in Python floats: the same steps (equal within a few
+    units in the last place), without numpy's per-call overhead."""
+    fingers, t, a = _scalar_params(p)
+    t0, t1, t2, t3 = t
+    a1, a2, a3 = a
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    sqrt, cos, sin = math.sqrt, math.cos, math.sin
+    th0, th1 = r + (max(t0, t1) - CLEARANCE_TOL), r + (max(t1, t2) - CLEARANCE_TOL)
+    th2, th3 = r + (t2 - CLEARANCE_TOL), r + (t3 - CLEARANCE_TOL)
+    R1, R2, R3 = r + t1, r + t2, r + t3
+    q1_0 = -r  # (mx - t0) - r, per finger below
+    out_mcp, out_pip, out_dip, out_clear, out_D, out_pts, out_tip = [], [], [], [], [], [], []
+    feasible = True
+    for mx, my, mz, myr, cr, sr in fingers:
+        q2 = (mz - d) * ca - myr * sa
+        q1 = (mx - t0) + q1_0
+        srsa = sa * sr
+        # MCP -> PIP -> DIP (the steps of _chain), then the distal link's tangent (geometric DIP)
+        D0, phi1, q1, q2 = _link_step(q1, q2, R1, a1, ca, cr, srsa)
+        D1, phi2, q1, q2 = _link_step(q1, q2, R2, a2, ca, cr, srsa)
+        D2, phi3, _, _ = _link_step(q1, q2, R3, 0.0, ca, cr, srsa)
+        if D2 < th3:
+            phi3 = math.nan
+        feasible = feasible and D0 >= th0 and D1 >= th1 and D2 >= th2
+        mcp = phi1
+        pip = phi2 - phi1
+        c3 = mcp + 2.0 * pip
+        cc, sc = cos(c3), sin(c3)
+        tip1 = q1 + a3 * sc * cr
+        tip2 = q2 + a3 * (cc * ca - sc * sr * sa)
+        D_tip = sqrt(tip1 * tip1 + tip2 * tip2)
+        # Joint points by forward kinematics in the finger's plane.
+        s_, c_ = sin(mcp), cos(mcp)
+        x1, y1, z1 = mx + a1 * (s_ * cr), my + a1 * (s_ * sr), mz + a1 * c_
+        phi = mcp + pip
+        s_, c_ = sin(phi), cos(phi)
+        x2, y2, z2 = x1 + a2 * (s_ * cr), y1 + a2 * (s_ * sr), z1 + a2 * c_
+        phi = mcp + 2.0 * pip
+        s_, c_ = sin(phi), cos(phi)
+        out_pts.append([[mx, my, mz], [x1, y1, z1], [x2, y2, z2], [x2 + a3 * (s_ * cr), y2 + a3 * (s_ * sr), z2 + a3 * c_]])
+        s_, c_ = sin(phi3), cos(phi3)
+        out_tip.append([x2 + a3 * (s_ * cr), y2 + a3 * (s_ * sr), z2 + a3 * c_])
+        out_mcp.append(mcp)
+        out_pip.append(pip)
+        out_dip.append(phi3 - phi2)
+        out_clear.append(D_tip - R3)
+        out_D.append([D0, D1, D2, D_tip])
+    return PointWrap(out_mcp, out_pip, out_dip, out_clear, out_D, out_pts, out_tip, feasible)

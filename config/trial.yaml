@@ -1,0 +1,35 @@
+# The reach-and-grasp trial executive (node trial_executive, command reach-and-grasp).
+# The trial itself (object, durations) is a file in config/trials/; these are the executive's own settings.
+trial_executive:
+  ros__parameters:
+    # Where the other nodes are (default node names of the suite)
+    planner_service: /grasp_planner/plan_grasp
+    set_object_service: /sim_backend/set_object
+    reach_action: /manus_driver/reach
+    grasp_action: /dlr_hand_driver/grasp
+    world_frame: world
+
+    # Topics recorded into the trial's MCAP file, as topic:type
+    record_topics:
+      - /clock:rosgraph_msgs/msg/Clock
+      - /manus/joint_states:sensor_msgs/msg/JointState
+      - /manus/joint_commands:sensor_msgs/msg/JointState
+      - /dlr_hand/joint_states:sensor_msgs/msg/JointState
+      - /dlr_hand/joint_commands:sensor_msgs/msg/JointState
+      - /sim_backend/contacts:grasp_interfaces/msg/ContactArray
+      - /sim_backend/scene_markers:visualization_msgs/msg/MarkerArray
+      - /grasp_planner/plan_markers:visualization_msgs/msg/MarkerArray
+      - /diagnostics:diagnostic_msgs/msg/DiagnosticArray
+    events_topic: /trial/events      # JSON events (std_msgs/String) written into the recording
+
+    # Timing
+    start_lead: 0.2                  # s (sim/node time) between reading the clock and the reach's start
+    start_grid: 1.0                  # s: the reach starts on a multiple of this (sim time), so every periodic
+                                     # stream (control 500 Hz, contacts, markers) samples the trial at the same instants
+    ready_timeout: 20.0              # wall s for every node, service and action server to come up
+    plan_timeout: 10.0               # wall s for the plan
+    phase_timeout_factor: 10.0       # a motion phase fails after factor x its sim duration in wall time
+    phase_timeout_min: 20.0          # ... but never sooner than this, wall s
+    progress_period: 0.25            # s of trial time between progress lines
+    home_tolerance: 0.002            # m: farther than this from the trial's start point, the arm is first moved there
+    home_duration: 2.0               # s for that preliminary move

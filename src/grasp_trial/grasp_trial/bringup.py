@@ -1,0 +1,184 @@
+"""Starting the suite's nodes without ``ros2 launch``: in this process, or one process per node.
+
+Modes (``Bringup.mode``):
+
+- ``lockstep``: simulation backend in lockstep, drivers triggered by each state (deterministic,
+  as fast as the nodes answer);
+- ``realtime``: simulation backend on the wall clock, drivers on timers with ``use_sim_time``;
+- ``hardware``: no backend; the drivers talk to the lab's hardware topics on their timers.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from grasp_common.processes import stop_process
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+MODES = ("lockstep", "realtime", "hardware")
+EXECUTORS = ("events", "single", "multi")
+
+
+def node_overrides(mode: str) -> dict[str, dict[str, Any]]:
+    """Per node (by its default name), the parameters a mode sets on top of config/."""
+    if mode not in MODES:
+        raise ValueError(f"unknown mode {mode!r}; expected one of {MODES}")
+    if mode == "lockstep":
+        driver = {"trigger": "state", "use_sim_time": True}
+        return {"sim_backend": {"clock_mode": "lockstep"}, "manus_driver": dict(driver),
+                "dlr_hand_driver": dict(driver), "grasp_planner": {}}
+    if mode == "realtime":
+        driver = {"trigger": "timer", "use_sim_time": True}
+        return {"sim_backend": {"clock_mode": "realtime"}, "manus_driver": dict(driver),
+                "dlr_hand_driver": dict(driver), "grasp_planner": {}}
+    return {"manus_driver": {"trigger": "timer"}, "dlr_hand_driver": {"trigger": "timer"}, "grasp_planner": {}}
+
+
+def _factories() -> dict[str, tuple[Any, str]]:
+    from dlr_hand_driver.node import DlrHandDriverNode
+    from grasp_planner.node import GraspPlannerNode
+    from manus_driver.node import ManusDriverNode
+    from sim_backend.node import SimBackendNode
+
+    return {"sim_backend": (SimBackendNode, "sim_backend_node"),
+            "grasp_planner": (GraspPlannerNode, "grasp_planner_node"),
+            "manus_driver": (ManusDriverNode, "manus_driver_node"),
+            "dlr_hand_driver": (DlrHandDriverNode, "dlr_hand_driver_node")}
+
+
+def make_executor(kind: str, context: Context) -> Any:
+    """An executor by name: ``events`` (rclpy's EventsExecutor, the fastest), ``single`` or ``multi``."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    if kind == "single":
+        return SingleThreadedExecutor(context=context)
+    if kind == "multi":
+        return MultiThreadedExecutor(context=context)
+    raise ValueError(f"unknown executor {kind!r}; expected one of {EXECUTORS}")
+
+
+@dataclass
+class Bringup:
+    """The suite's nodes for one run, and the executor thread that spins them (with extra nodes).
+
+    Parameters
+    ----------
+    mode : str
+        ``lockstep``, ``realtime`` or ``hardware``.
+    processes : bool
+        One process per node (the plain entry points) instead of all in this process.
+    executor : str
+        Executor of this process (``events``, ``single``, ``multi``).
+    overrides : dict
+        Extra parameters per node name, on top of the mode's.
+    """
+
+    mode: str = "lockstep"
+    processes: bool = False
+    executor: str = "events"
+    overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
+    log_dir: Path | None = None
+
+    def __post_init__(self) -> None:
+        self.context = Context()
+        self.nodes: list[Node] = []
+        self.procs: list[tuple[str, subprocess.Popen[bytes], Any]] = []
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.error: BaseException | None = None
+        self._executor: Any = None
+
+    def node_names(self) -> list[str]:
+        return list(node_overrides(self.mode))
+
+    def _params(self, name: str) -> dict[str, Any]:
+        params = dict(node_overrides(self.mode).get(name, {}))
+        params.update(self.overrides.get(name, {}))
+        return params
+
+    def start(self, extra_nodes: list[Any] | None = None) -> None:
+        """Initialize rclpy, create (or launch) the nodes and spin this process's nodes in a thread.
+
+        ``extra_nodes`` are callables ``f(context) -> Node`` for nodes that live in this process
+        whatever the mode (the trial executive).
+        """
+        rclpy.init(args=[], context=self.context)
+        factories = _factories()
+        for name in self.node_names():
+            cls, script = factories[name]
+            params = self._params(name)
+            if self.processes:
+                self._launch(name, script, params)
+            else:
+                self.nodes.append(cls(context=self.context,
+                                      parameter_overrides=[Parameter(k, value=v) for k, v in params.items()]))
+        for make in extra_nodes or []:
+            self.nodes.append(make(self.context))
+        self._executor = make_executor(self.executor, self.context)
+        for node in self.nodes:
+            self._executor.add_node(node)
+        self._thread = threading.Thread(target=self._spin, name="bringup-executor", daemon=True)
+        self._thread.start()
+
+    def _launch(self, name: str, script: str, params: dict[str, Any]) -> None:
+        exe = Path(sys.executable).parent / script
+        cmd = [str(exe) if exe.exists() else script, "--ros-args"]
+        for k, v in params.items():
+            value = str(v).lower() if isinstance(v, bool) else str(v)
+            cmd += ["-p", f"{k}:={value}"]
+        log = open(self.log_dir / f"{name}.log", "wb") if self.log_dir else subprocess.DEVNULL
+        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ),
+                                start_new_session=True)
+        self.procs.append((name, proc, log))
+
+    def _spin(self) -> None:
+        spin_once, stopped = self._executor.spin_once, self._stop.is_set
+        try:
+            while not stopped():
+                spin_once(timeout_sec=0.05)
+        except ExternalShutdownException:
+            pass
+        except BaseException as exc:  # reported by the caller
+            self.error = exc
+
+    @property
+    def executor_obj(self) -> Any:
+        return self._executor
+
+    def dead_processes(self) -> list[str]:
+        """Names of node processes that have exited."""
+        return [name for name, proc, _ in self.procs if proc.poll() is not None]
+
+    def halt(self) -> None:
+        """Stop spinning this process's nodes (they stay alive until :meth:`stop`)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=10.0)
+
+    def stop(self) -> None:
+        """Stop spinning, destroy the nodes, stop the processes (SIGINT, then harder), shut rclpy down."""
+        self.halt()
+        if self._executor is not None:
+            self._executor.shutdown(timeout_sec=2.0)
+        for node in self.nodes:
+            try:
+                node.destroy_node()
+            except Exception:  # noqa: S110 - best effort at shutdown
+                pass
+        for _, proc, log in self.procs:
+            stop_process(proc)
+            if hasattr(log, "close"):
+                log.close()
+        rclpy.try_shutdown(context=self.context)

@@ -1,0 +1,324 @@
+"""The trial executive node: plan, reach, settle, grasp, while recording every topic of the trial.
+
+The trial runs as one coroutine on the executor (``run_trial``): it awaits the planner's service
+and the drivers' actions, so it works on any executor, with the other nodes in the same process or
+in their own. In simulation the reach is scheduled at a start time on the control grid and the grasp
+at exactly ``reach start + duration + settle``, so that a lockstep trial is deterministic.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import struct
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from grasp_common.arm_model import ArmModel
+from grasp_common.ros import declare_from_yaml, ns_to_stamp
+from grasp_planner.conversions import make_request, quaternion_from_axis, response_to_dict
+from rclpy.action import ActionClient
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from grasp_interfaces.action import Grasp, Reach
+from grasp_interfaces.srv import PlanGrasp, SetObject
+from grasp_trial.recording import Recorder, message_class
+from grasp_trial.trial_config import TrialConfig
+
+NS = 1_000_000_000
+# Types whose serialized form starts with a builtin_interfaces/Time (a header stamp, or the clock).
+_STAMPED_TYPES = {"rosgraph_msgs/msg/Clock", "sensor_msgs/msg/JointState", "grasp_interfaces/msg/ContactArray",
+                  "diagnostic_msgs/msg/DiagnosticArray"}
+
+
+class TrialFailure(Exception):
+    """A phase of the trial failed; ``phase`` names it."""
+
+    def __init__(self, phase: str, message: str) -> None:
+        super().__init__(f"{phase}: {message}")
+        self.phase = phase
+        self.message = message
+
+
+@dataclass
+class PhaseState:
+    """What the main thread watches: the current phase and its wall-clock deadline."""
+
+    name: str = "ready"
+    deadline: float = math.inf
+    started_wall: float = field(default_factory=time.monotonic)
+
+
+def _stamp_of(data: bytes) -> int | None:
+    """The leading ``builtin_interfaces/Time`` of a little-endian CDR message, in ns."""
+    if len(data) < 12 or data[1] != 1:
+        return None
+    sec, nsec = struct.unpack_from("<iI", data, 4)
+    return sec * NS + nsec
+
+
+def _result_dict(result: Any) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for name in result.get_fields_and_field_types():
+        v = getattr(result, name)
+        if hasattr(v, "x") and hasattr(v, "y") and hasattr(v, "z"):
+            v = [v.x, v.y, v.z]
+        elif not isinstance(v, (bool, int, float, str)):
+            v = list(v)
+        out[name] = v
+    return out
+
+
+class TrialExecutive(Node):
+    """Runs one reach-and-grasp trial against the planner and the drivers (and the backend, in simulation).
+
+    Parameters
+    ----------
+    trial : TrialConfig
+        The trial to run.
+    arm : ArmModel
+        The arm model (start point, CMC from joint states).
+    recorder : Recorder, optional
+        Where every recorded topic and the trial's events go.
+    simulation : bool
+        True with the simulation backend: the scene is set and start times are scheduled in sim time.
+    run_info : dict
+        Describes the run (mode, executor, ...) in the report.
+    """
+
+    def __init__(self, trial: TrialConfig, arm: ArmModel, recorder: Recorder | None = None, *,
+                 simulation: bool = True, run_info: dict[str, Any] | None = None, quiet: bool = False,
+                 **kwargs: Any) -> None:
+        super().__init__("trial_executive", **kwargs)
+        self.p = declare_from_yaml(self, "trial.yaml", node_name="trial_executive")
+        self.trial = trial
+        self.arm = arm
+        self.recorder = recorder
+        self.simulation = simulation
+        self.quiet = quiet
+        self.run_info = run_info or {}
+        self.phase = PhaseState()
+        self.events: dict[str, dict[str, Any]] = {}
+        self.sim_now_ns: int | None = None
+        self.arm_state: JointState | None = None
+        self.hand_state: JointState | None = None
+        self._last_progress = -math.inf
+        group = ReentrantCallbackGroup()
+        self.plan_client = self.create_client(PlanGrasp, self.p["planner_service"], callback_group=group)
+        self.scene_client = self.create_client(SetObject, self.p["set_object_service"], callback_group=group)
+        self.reach_client = ActionClient(self, Reach, self.p["reach_action"], callback_group=group)
+        self.grasp_client = ActionClient(self, Grasp, self.p["grasp_action"], callback_group=group)
+        self.events_pub = self.create_publisher(String, self.p["events_topic"], 10)
+        self._subs = []
+        for entry in self.p["record_topics"]:
+            topic, _, type_name = entry.partition(":")
+            cls = message_class(type_name)
+            self._subs.append(self.create_subscription(cls, topic, self._recorder_cb(topic, type_name), 50,
+                                                       raw=True, callback_group=group))
+        self._arm_topic = next((e.partition(":")[0] for e in self.p["record_topics"] if "/manus/joint_states" in e),
+                               "/manus/joint_states")
+        self._hand_topic = next((e.partition(":")[0] for e in self.p["record_topics"]
+                                 if "/dlr_hand/joint_states" in e), "/dlr_hand/joint_states")
+        self._have_arm = False
+        self._have_hand = False
+        # Wall-clock measure of the motion phases (reach start to grasp result), for the benchmark.
+        self.motion_start_ns: int | None = None
+        self.motion_start_wall: float | None = None
+        self.motion_end_wall: float | None = None
+
+    # ------------------------------------------------------------------ recording and clocks
+    def _recorder_cb(self, topic: str, type_name: str) -> Any:
+        stamped = type_name in _STAMPED_TYPES
+        is_clock = type_name == "rosgraph_msgs/msg/Clock"
+        is_arm = topic == "/manus/joint_states"
+        is_hand = topic == "/dlr_hand/joint_states"
+
+        def cb(data: bytes) -> None:
+            stamp = _stamp_of(data) if stamped else None
+            if is_clock and stamp is not None:
+                self.sim_now_ns = stamp
+                if self.motion_start_wall is None and self.motion_start_ns is not None and stamp >= self.motion_start_ns:
+                    self.motion_start_wall = time.monotonic()
+            if is_arm:
+                self._have_arm = True
+                self._arm_raw = data
+            elif is_hand:
+                self._have_hand = True
+                self._hand_raw = data
+            if self.recorder is not None:
+                t = stamp if stamp else self.now_ns()
+                self.recorder.write(topic, type_name, data, t)
+        return cb
+
+    def now_ns(self) -> int:
+        """Trial time: simulation time (from /clock) in simulation, the node clock otherwise."""
+        if self.simulation and self.sim_now_ns is not None:
+            return self.sim_now_ns
+        return self.get_clock().now().nanoseconds
+
+    def have_states(self) -> bool:
+        """Whether both joint-state streams have been seen."""
+        return self._have_arm and self._have_hand
+
+    def latest_arm_state(self) -> JointState | None:
+        from rclpy.serialization import deserialize_message
+
+        raw = getattr(self, "_arm_raw", None)
+        return deserialize_message(raw, JointState) if raw is not None else None
+
+    def event(self, name: str, publish: bool = True, **data: Any) -> None:
+        """Record a trial event (JSON on the events topic, unless ``publish`` is false, and in the recording)."""
+        data = {"event": name, "t_s": self.now_ns() / NS, **data}
+        self.events[name] = data
+        msg = String(data=json.dumps(data))
+        if publish:
+            self.events_pub.publish(msg)
+        if self.recorder is not None:
+            self.recorder.write_message(self.p["events_topic"], msg, self.now_ns())
+
+    def say(self, text: str) -> None:
+        if not self.quiet:
+            print(text, file=sys.stderr, flush=True)
+
+    def _enter(self, phase: str, sim_duration: float | None = None, wall_timeout: float | None = None) -> None:
+        if wall_timeout is None:
+            wall_timeout = max(self.p["phase_timeout_min"], self.p["phase_timeout_factor"] * (sim_duration or 0.0))
+        self.phase = PhaseState(phase, time.monotonic() + wall_timeout)
+        self.say(f"[{phase}] ...")
+
+    # ------------------------------------------------------------------ the trial
+    def _aligned(self, t_ns: int) -> int:
+        grid = int(round(self.p["start_grid"] * NS))
+        return -(-t_ns // grid) * grid
+
+    def _cmc_now(self) -> np.ndarray | None:
+        st = self.latest_arm_state()
+        if st is None:
+            return None
+        q = [st.position[list(st.name).index(n)] for n in self.arm.joint_names]
+        return np.asarray(self.arm.ee_to_cmc(self.arm.fk(np.asarray(q))))
+
+    def _progress(self, phase: str, elapsed: float, text: str) -> None:
+        if elapsed - self._last_progress >= self.p["progress_period"] or elapsed < self._last_progress:
+            self._last_progress = elapsed
+            self.say(f"[{phase}] t = {elapsed:5.2f} s  {text}")
+
+    async def _goal(self, client: ActionClient, goal: Any, phase: str, feedback: Any) -> Any:
+        handle = await client.send_goal_async(goal, feedback_callback=feedback)
+        if not handle.accepted:
+            raise TrialFailure(phase, f"the {phase} goal was rejected by {client._action_name} (see its log)")
+        return handle
+
+    async def run_trial(self) -> dict[str, Any]:
+        """The whole trial; raises :class:`TrialFailure` naming the phase that failed."""
+        tr = self.trial
+        self.event("trial", config=tr.to_dict(), run=self.run_info)
+        # -- scene
+        if self.simulation:
+            self._enter("scene", wall_timeout=self.p["plan_timeout"])
+            req = SetObject.Request(radius=tr.radius, height=tr.height, present=True)
+            req.pose.header.frame_id = self.p["world_frame"]
+            req.pose.pose.position.x, req.pose.pose.position.y, req.pose.pose.position.z = tr.object_position
+            q = quaternion_from_axis(tr.object_axis)
+            o = req.pose.pose.orientation
+            o.x, o.y, o.z, o.w = (float(v) for v in q)
+            resp = await self.scene_client.call_async(req)
+            if not resp.success:
+                raise TrialFailure("scene", resp.message)
+        # -- plan
+        self._enter("plan", wall_timeout=self.p["plan_timeout"])
+        req = make_request(tr.object_position, tr.radius, axis=tr.object_axis, frame_id=self.p["world_frame"],
+                           alpha_mode=tr.alpha_mode, fingers=list(tr.fingers), height=tr.height)
+        plan_resp = await self.plan_client.call_async(req)
+        plan = response_to_dict(plan_resp)
+        self.event("plan", **plan)
+        if not plan_resp.success:
+            raise TrialFailure("plan", plan_resp.message)
+        if not plan_resp.reachable:
+            raise TrialFailure("plan", f"the planned CMC is out of the arm's reach by {-plan_resp.reach_margin * 1e3:.1f} mm")
+        cmc = np.asarray(plan["cmc_m"], dtype=float)
+        self.say(f"[plan] CMC ({', '.join(f'{1e3 * v:.1f}' for v in cmc)}) mm, f = {1e3 * plan['objective_m']:.2f} mm, "
+                 f"solved in {1e3 * plan['solve_time_s']:.2f} ms")
+        # -- home (only when the arm is not at the trial's start point)
+        start_cmc = np.asarray(self.arm.ee_to_cmc(np.asarray(tr.start, dtype=float)))
+        now_cmc = self._cmc_now()
+        if now_cmc is not None and float(np.linalg.norm(now_cmc[:2] - start_cmc[:2])) > self.p["home_tolerance"]:
+            self._enter("home", self.p["home_duration"] + tr.settle_time)
+            home = Reach.Goal(duration=float(self.p["home_duration"]), settle_time=float(tr.settle_time))
+            home.target.header.frame_id = self.p["world_frame"]
+            home.target.point.x, home.target.point.y, home.target.point.z = (float(v) for v in start_cmc)
+            handle = await self._goal(self.reach_client, home, "home", None)
+            res = (await handle.get_result_async()).result
+            if not res.success:
+                raise TrialFailure("home", res.message)
+        # -- reach (+ settle), and the grasp scheduled right after it in simulation
+        start_ns = self._aligned(self.now_ns() + int(self.p["start_lead"] * NS)) if self.simulation else 0
+        reach_goal = Reach.Goal(duration=tr.reach_duration, settle_time=tr.settle_time, start_time=ns_to_stamp(start_ns))
+        self.motion_start_ns = start_ns if self.simulation else None
+        if not self.simulation:
+            self.motion_start_wall = time.monotonic()
+        reach_goal.target.header.frame_id = self.p["world_frame"]
+        reach_goal.target.point.x, reach_goal.target.point.y, reach_goal.target.point.z = (float(v) for v in cmc)
+        start_cmc_now = self._cmc_now()
+        self._enter("reach", tr.reach_duration + tr.settle_time)
+        self._last_progress = -math.inf
+
+        def reach_fb(msg: Any) -> None:
+            fb = msg.feedback
+            self._progress(fb.phase or "reach", fb.elapsed, f"tracking error {1e3 * fb.error:6.2f} mm")
+
+        reach_handle = await self._goal(self.reach_client, reach_goal, "reach", reach_fb)
+        self.event("reach_goal", start_ns=start_ns, start_s=start_ns / NS, duration_s=tr.reach_duration, settle_s=tr.settle_time,
+                   target=cmc.tolist(), start_cmc=(start_cmc_now if start_cmc_now is not None else start_cmc).tolist())
+        grasp_goal = Grasp.Goal(duration=tr.grasp_duration)
+        grasp_goal.target.name = list(plan["joints"].keys())
+        grasp_goal.target.position = [float(v) for v in plan["joints"].values()]
+        grasp_handle = None
+        grasp_start_ns = 0
+        last_fb: dict[str, Any] = {}
+
+        def grasp_fb(msg: Any) -> None:
+            fb = msg.feedback
+            last_fb["fb"] = fb
+            worst = max((abs(e) for e in fb.error), default=0.0)
+            self._progress("grasp", fb.elapsed, f"largest joint error {math.degrees(worst):6.2f} deg")
+
+        if self.simulation:
+            grasp_start_ns = start_ns + int(round((tr.reach_duration + tr.settle_time) * NS))
+            grasp_goal.start_time = ns_to_stamp(grasp_start_ns)
+            grasp_handle = await self._goal(self.grasp_client, grasp_goal, "grasp", grasp_fb)
+        reach_res = (await reach_handle.get_result_async()).result
+        end_ns = start_ns + int(round(reach_res.elapsed * NS)) if self.simulation else self.now_ns()
+        self.event("reach_result", end_ns=end_ns, end_s=end_ns / NS, **_result_dict(reach_res))
+        if not reach_res.success:
+            if grasp_handle is not None:
+                await grasp_handle.cancel_goal_async()
+            raise TrialFailure("reach", reach_res.message)
+        self.say(f"[reach] done: final error {1e3 * reach_res.final_error:.3f} mm, max {1e3 * reach_res.max_error:.2f} mm")
+        # -- grasp
+        self._enter("grasp", tr.grasp_duration)
+        self._last_progress = -math.inf
+        if grasp_handle is None:
+            grasp_start_ns = self.now_ns()
+            grasp_handle = await self._goal(self.grasp_client, grasp_goal, "grasp", grasp_fb)
+        self.event("grasp_goal", start_ns=grasp_start_ns, start_s=grasp_start_ns / NS, duration_s=tr.grasp_duration,
+                   target=dict(zip(grasp_goal.target.name, grasp_goal.target.position, strict=True)))
+        grasp_res = (await grasp_handle.get_result_async()).result
+        self.motion_end_wall = time.monotonic()
+        grasp_end_ns = (grasp_start_ns + int(round(grasp_res.elapsed * NS))) if self.simulation else self.now_ns()
+        self.event("grasp_result", end_ns=grasp_end_ns, end_s=grasp_end_ns / NS, **_result_dict(grasp_res))
+        if self.motion_start_wall is not None:
+            self.run_info["motion_sim_s"] = round((grasp_end_ns - start_ns) / NS, 3) if self.simulation else None
+            self.run_info["motion_wall_s"] = round(self.motion_end_wall - self.motion_start_wall, 3)
+        if not grasp_res.success:
+            raise TrialFailure("grasp", grasp_res.message)
+        stopped = ", ".join(grasp_res.stopped_on_contact) or "none"
+        self.say(f"[grasp] done: fingers stopped on contact: {stopped}")
+        self.phase = PhaseState("done")
+        return self.events

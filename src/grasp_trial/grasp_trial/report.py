@@ -1,0 +1,329 @@
+"""The trial report: planned against reached values, laid out like the paper's Table I.
+
+Everything here is computed from a trial's recording (its ``/trial/events`` and joint-state
+topics), so the report of a live run and the one regenerated later from its MCAP file are the same
+by construction. Pure: numpy and the models only.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from grasp_common.arm_model import ArmModel
+from grasp_common.hand_model import JOINT_NAMES
+from grasp_common.timelaw import PolynomialTrajectory
+from numpy.typing import NDArray
+
+from grasp_trial.trial_config import FINGER_ORDER
+
+Array = NDArray[np.float64]
+NS = 1_000_000_000
+
+
+@dataclass
+class Series:
+    """A joint-state time series: times (s of the recording's clock), positions and velocities by joint."""
+
+    t: Array
+    names: list[str]
+    position: Array  # (N, J)
+    velocity: Array  # (N, J)
+
+    def column(self, name: str) -> Array:
+        return self.position[:, self.names.index(name)]
+
+    def at(self, t: float) -> Array:
+        """Positions of the last sample at or before ``t`` (the first sample before the series starts)."""
+        i = int(np.searchsorted(self.t, t, side="right")) - 1
+        return self.position[max(i, 0)]
+
+    @classmethod
+    def empty(cls, names: list[str]) -> Series:
+        z = np.zeros((0, len(names)))
+        return cls(np.zeros(0), names, z, z.copy())
+
+
+def series_from_messages(messages: list[tuple[int, Any]], names: list[str], origin_ns: int = 0) -> Series:
+    """Build a :class:`Series` from ``(log_time_ns, JointState)`` pairs, reordering joints by ``names``.
+
+    The time of a sample is the message's header stamp when set, else its log time, minus
+    ``origin_ns`` (subtracted in integer nanoseconds, so that runs shifted in time give equal series).
+    """
+    ts, pos, vel = [], [], []
+    for t_ns, msg in messages:
+        index = {n: i for i, n in enumerate(msg.name)}
+        if not all(n in index for n in names) or len(msg.position) != len(msg.name):
+            continue
+        stamp = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
+        ts.append(((stamp or t_ns) - origin_ns) / NS)
+        p = np.asarray(msg.position, dtype=float)
+        v = np.asarray(msg.velocity, dtype=float) if len(msg.velocity) == len(msg.name) else np.zeros(len(msg.name))
+        pos.append([p[index[n]] for n in names])
+        vel.append([v[index[n]] for n in names])
+    if not ts:
+        return Series.empty(names)
+    order = np.argsort(np.asarray(ts), kind="stable")
+    return Series(np.asarray(ts)[order], list(names), np.asarray(pos)[order], np.asarray(vel)[order])
+
+
+@dataclass
+class TrialData:
+    """What a report is made of: the trial's events and its recorded joint states."""
+
+    events: dict[str, dict[str, Any]]
+    arm: Series
+    hand: Series
+    contacts: list[tuple[float, list[dict[str, Any]]]] = field(default_factory=list)
+
+
+def _deg(x: float) -> float:
+    return math.degrees(x)
+
+
+def trial_end(data: TrialData) -> float:
+    """End of the trial (the grasp's, else the reach's result), s; +inf when it did not get that far."""
+    for key in ("grasp_result", "reach_result"):
+        if "end_s" in data.events.get(key, {}):
+            return float(data.events[key]["end_s"])
+    return math.inf
+
+
+def final_hand(data: TrialData) -> Array | None:
+    """Hand joint positions at the end of the trial (None without hand states)."""
+    if data.hand.t.size == 0:
+        return None
+    end = trial_end(data)
+    return data.hand.at(end) if math.isfinite(end) else data.hand.position[-1]
+
+
+def hand_tracking(data: TrialData) -> dict[str, Any]:
+    """Desired (cubic) against measured hand joints during the grasp; errors in rad, times from its start."""
+    grasp = data.events.get("grasp_goal")
+    if not grasp or data.hand.t.size == 0:
+        return {}
+    t0 = grasp["start_s"]
+    duration = grasp["duration_s"]
+    names = data.hand.names
+    q0 = data.hand.at(t0)
+    qf = q0.copy()
+    for name, value in grasp["target"].items():
+        if name in names:
+            qf[names.index(name)] = value
+    traj = PolynomialTrajectory(q0, qf, duration, "cubic", t0)
+    mask = (data.hand.t >= t0) & (data.hand.t <= trial_end(data))
+    t = data.hand.t[mask]
+    desired = traj.sample_many(t)[0]
+    return {"t": t - t0, "desired": desired, "measured": data.hand.position[mask],
+            "error": desired - data.hand.position[mask], "names": names}
+
+
+def arm_tracking(data: TrialData, arm: ArmModel) -> dict[str, Any]:
+    """The CMC path (world, m) and speed during the reach against the quintic straight line."""
+    reach = data.events.get("reach_goal")
+    if not reach or data.arm.t.size == 0:
+        return {}
+    t0, duration = reach["start_s"], reach["duration_s"]
+    mask = (data.arm.t >= t0 - 1e-9) & (data.arm.t <= trial_end(data))
+    t = data.arm.t[mask]
+    cmc = np.array([arm.ee_to_cmc(arm.fk(q)) for q in data.arm.position[mask]])
+    start = np.asarray(reach["start_cmc"], dtype=float)
+    target = np.asarray(reach["target"], dtype=float)
+    traj = PolynomialTrajectory(start[:2], target[:2], duration, "quintic", t0)
+    p_des, v_des, _ = traj.sample_many(t)
+    dt = np.gradient(t) if t.size > 1 else np.ones_like(t)
+    speed = np.linalg.norm(np.gradient(cmc[:, :2], axis=0), axis=1) / np.maximum(dt, 1e-12) if t.size > 1 else np.zeros(t.size)
+    return {"t": t - t0, "cmc": cmc, "desired": p_des, "speed": speed, "desired_speed": np.linalg.norm(v_des, axis=1),
+            "error": np.linalg.norm(p_des - cmc[:, :2], axis=1)}
+
+
+def build_report(data: TrialData, arm: ArmModel) -> dict[str, Any]:
+    """The report as a JSON-ready dict."""
+    ev = data.events
+    trial = ev.get("trial", {})
+    plan = ev.get("plan", {})
+    end = ev.get("end", {})
+    reach = ev.get("reach_result", {})
+    grasp = ev.get("grasp_result", {})
+    report: dict[str, Any] = {
+        "trial": trial.get("config", {}),
+        "run": end.get("run") or trial.get("run", {}),
+        "status": end.get("status", "incomplete"),
+        "failed_phase": end.get("failed_phase"),
+        "message": end.get("message", ""),
+        "warnings": list(plan.get("warnings", [])) + list(end.get("warnings", [])),
+    }
+    if plan:
+        report["plan"] = {k: plan.get(k) for k in ("success", "message", "cmc_m", "hand_orientation_xyzw", "alpha_rad",
+                                                   "objective_m", "axis_distance_m", "palm_offset_m", "limit_violations",
+                                                   "reachable", "reach_margin_m", "iterations", "evaluations",
+                                                   "solve_time_s")}
+    joints = plan.get("joints", {})
+    final = final_hand(data)
+    stopped = set(grasp.get("stopped_on_contact", []))
+    fingers: dict[str, Any] = {}
+    for f in FINGER_ORDER:
+        entry: dict[str, Any] = {}
+        if joints:
+            entry["planned_deg"] = {j: _deg(joints[f"{f}_{j}"]) for j in ("mcp", "pip", "dip")}
+        if final is not None:
+            entry["reached_deg"] = {j: _deg(float(final[data.hand.names.index(f"{f}_{j}")])) for j in ("mcp", "pip", "dip")}
+        if "planned_deg" in entry and "reached_deg" in entry:
+            entry["difference_deg"] = {j: entry["reached_deg"][j] - entry["planned_deg"][j] for j in ("mcp", "pip", "dip")}
+        info = plan.get("fingers", {}).get(f, {})
+        if info:
+            entry["tip_clearance_mm"] = 1e3 * info.get("tip_clearance_m", float("nan"))
+            entry["dip_geometric_deg"] = _deg(info.get("dip_geometric_rad", float("nan")))
+        if grasp:
+            entry["stopped_on_contact"] = f in stopped
+        fingers[f] = entry
+    report["fingers"] = fingers
+    if plan.get("cmc_m") and data.arm.t.size:
+        planned = np.asarray(plan["cmc_m"], dtype=float)
+        at = ev.get("reach_result", {}).get("end_s")
+        q_end = data.arm.at(at) if at is not None else data.arm.position[-1]
+        reached = arm.ee_to_cmc(arm.fk(q_end))
+        report["cmc"] = {"planned_mm": (1e3 * planned).tolist(), "reached_mm": (1e3 * reached).tolist(),
+                         "error_mm": float(1e3 * np.linalg.norm(reached[:2] - planned[:2]))}
+    if reach:
+        report["arm"] = {"success": reach.get("success"), "message": reach.get("message", ""),
+                         "max_tracking_error_mm": 1e3 * reach.get("max_error", float("nan")),
+                         "final_error_mm": 1e3 * reach.get("final_error", float("nan")),
+                         "saturated": reach.get("saturated", False)}
+    if grasp:
+        report["hand"] = {"success": grasp.get("success"), "message": grasp.get("message", ""),
+                          "stopped_on_contact": sorted(stopped, key=FINGER_ORDER.index),
+                          "final_error_deg": {n: _deg(e) for n, e in zip(grasp.get("joint_names", []),
+                                                                          grasp.get("final_error", []), strict=False)}}
+    contact_summary: dict[str, Any] = {}
+    t_end = trial_end(data)
+    for t, contacts in data.contacts:
+        if t > t_end:
+            continue
+        for c in contacts:
+            key = f"{c['finger']}_{c['link']}"
+            entry = contact_summary.setdefault(key, {"max_normal_force_n": 0.0, "samples": 0})
+            entry["max_normal_force_n"] = max(entry["max_normal_force_n"], float(c["normal_force"]))
+            entry["samples"] += 1
+    report["contacts"] = contact_summary
+    phases: dict[str, float] = {}
+    if reach and "reach_goal" in ev:
+        phases["reach"] = ev["reach_goal"]["duration_s"]
+        phases["settle"] = reach.get("elapsed", float("nan")) - ev["reach_goal"]["duration_s"]
+    if grasp and "grasp_goal" in ev:
+        phases["grasp"] = ev["grasp_goal"]["duration_s"]
+        phases["hold"] = grasp.get("elapsed", float("nan")) - ev["grasp_goal"]["duration_s"]
+        if "reach_goal" in ev:
+            phases["grasp_start"] = ev["grasp_goal"]["start_s"] - ev["reach_goal"]["start_s"]
+            phases["total"] = phases["grasp_start"] + phases["grasp"]
+    report["phases_s"] = phases
+    tracking = hand_tracking(data)
+    if tracking:
+        names = tracking["names"]
+        report["hand_tracking_max_error_deg"] = {
+            f"{f}_{j}": _deg(float(np.max(np.abs(tracking["error"][:, names.index(f"{f}_{j}")]))))
+            for f in FINGER_ORDER for j in ("mcp", "pip")}
+    for v in report["fingers"].values():
+        if v.get("tip_clearance_mm", 0.0) < 0.0:
+            report["warnings"].append("planned fingertips penetrate the object (DIP = PIP coupling): "
+                                      "the fingers stop on contact, so reached angles differ from planned ones")
+            break
+    report["paper_reference"] = (trial.get("config", {}) or {}).get("paper_reference", {})
+    report["warnings"] = list(dict.fromkeys(report["warnings"]))
+    return report
+
+
+def _fmt(v: Any, nd: int = 1) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return "nan" if math.isnan(v) else f"{v:.{nd}f}"
+    return str(v)
+
+
+def render_markdown(report: dict[str, Any]) -> str:
+    """The report as Markdown (printed and saved as report.md)."""
+    cfg = report.get("trial", {})
+    lines = [f"# Reach-and-grasp trial {cfg.get('name', '?')}: {report['status'].upper()}", ""]
+    if cfg.get("description"):
+        lines += [cfg["description"], ""]
+    if report.get("failed_phase"):
+        lines += [f"**Failed in phase `{report['failed_phase']}`**: {report.get('message', '')}", ""]
+    run = report.get("run", {})
+    if run:
+        lines += ["Run: " + ", ".join(f"{k} {v}" for k, v in run.items()), ""]
+    plan = report.get("plan")
+    if plan:
+        cmc = report.get("cmc", {})
+        lines += ["## Plan", "",
+                  f"- object radius {1e3 * cfg.get('radius', float('nan')):.1f} mm at "
+                  f"({', '.join(f'{x:.3f}' for x in cfg.get('object_position', []))}) m; "
+                  f"fingers in the objective: {', '.join(cfg.get('fingers') or ['planner default'])}",
+                  f"- objective f = {_fmt(1e3 * (plan.get('objective_m') or float('nan')), 2)} mm, "
+                  f"alpha = {_fmt(math.degrees(plan.get('alpha_rad') or 0.0), 2)} deg, "
+                  f"d = {_fmt(1e3 * (plan.get('axis_distance_m') or float('nan')), 2)} mm, "
+                  f"solve time {_fmt(1e3 * (plan.get('solve_time_s') or float('nan')), 2)} ms", ""]
+        if cmc:
+            lines += ["| CMC (mm) | x | y | z |", "|---|---|---|---|",
+                      "| planned | " + " | ".join(_fmt(v) for v in cmc["planned_mm"]) + " |",
+                      "| reached | " + " | ".join(_fmt(v) for v in cmc["reached_mm"]) + " |",
+                      "", f"CMC error in the arm's plane: {_fmt(cmc['error_mm'], 2)} mm", ""]
+    fingers = report.get("fingers", {})
+    if any("planned_deg" in v for v in fingers.values()):
+        lines += ["## Joint angles (deg), laid out like Table I", "",
+                  "| joint | " + " | ".join(FINGER_ORDER) + " |", "|---|" + "---|" * len(FINGER_ORDER)]
+        ref = report.get("paper_reference", {})
+        for j in ("mcp", "pip", "dip"):
+            for kind, label in (("planned_deg", "planned"), ("reached_deg", "reached"), ("difference_deg", "reached - planned")):
+                if all(kind in fingers[f] for f in FINGER_ORDER):
+                    lines.append(f"| {j.upper()} {label} | " + " | ".join(_fmt(fingers[f][kind][j]) for f in FINGER_ORDER) + " |")
+            if f"{j}_deg" in ref:
+                lines.append(f"| {j.upper()} paper Table I | " + " | ".join(_fmt(v) for v in ref[f"{j}_deg"]) + " |")
+        if all("tip_clearance_mm" in fingers[f] for f in FINGER_ORDER):
+            lines.append("| planned tip clearance (mm) | " + " | ".join(_fmt(fingers[f]["tip_clearance_mm"]) for f in FINGER_ORDER) + " |")
+        if all("stopped_on_contact" in fingers[f] for f in FINGER_ORDER):
+            lines.append("| stopped on contact | " + " | ".join("yes" if fingers[f]["stopped_on_contact"] else "no"
+                                                             for f in FINGER_ORDER) + " |")
+        lines.append("")
+    arm_r = report.get("arm")
+    if arm_r:
+        lines += ["## Arm", "", f"- reach: {'ok' if arm_r['success'] else 'FAILED'} ({arm_r['message']})",
+                  f"- tracking error: max {_fmt(arm_r['max_tracking_error_mm'], 2)} mm, final {_fmt(arm_r['final_error_mm'], 3)} mm"
+                  + ("; torques saturated" if arm_r.get("saturated") else ""), ""]
+    hand_r = report.get("hand")
+    if hand_r:
+        lines += ["## Hand", "", f"- grasp: {'ok' if hand_r['success'] else 'FAILED'} ({hand_r['message']})",
+                  f"- fingers stopped on contact: {', '.join(hand_r['stopped_on_contact']) or 'none'}", ""]
+    contacts = report.get("contacts", {})
+    if contacts:
+        lines += ["| contact | max normal force (N) |", "|---|---|"]
+        lines += [f"| {k} | {_fmt(v['max_normal_force_n'], 2)} |" for k, v in sorted(contacts.items())]
+        lines.append("")
+    phases = report.get("phases_s", {})
+    if phases:
+        lines += ["## Phases (s of sim time)", "", "| " + " | ".join(phases) + " |", "|" + "---|" * len(phases),
+                  "| " + " | ".join(_fmt(v, 3) for v in phases.values()) + " |", ""]
+    if report.get("warnings"):
+        lines += ["## Warnings", ""] + [f"- {w}" for w in report["warnings"]] + [""]
+    return "\n".join(lines)
+
+
+def report_json(report: dict[str, Any]) -> str:
+    """The report as indented JSON (NaN written as null)."""
+    def clean(x: Any) -> Any:
+        if isinstance(x, float) and not math.isfinite(x):
+            return None
+        if isinstance(x, dict):
+            return {k: clean(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [clean(v) for v in x]
+        if isinstance(x, np.generic):
+            return clean(x.item())
+        return x
+    return json.dumps(clean(report), indent=2, sort_keys=False)
+
+
+HAND_NAMES = list(JOINT_NAMES)

@@ -1,0 +1,35 @@
+"""A node (or any command) run as a subprocess by the tests, stopped as a user would stop it."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+from grasp_common.processes import stop_process
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+class NodeProcess:
+    """A node (or any command) running in a subprocess with the test's ROS environment."""
+
+    def __init__(self, cmd: list[str], env: dict[str, str], log: Path) -> None:
+        self.cmd = cmd
+        self.log_path = log
+        self._log = open(log, "wb")
+        self.proc = subprocess.Popen(cmd, env=env, stdout=self._log, stderr=subprocess.STDOUT,
+                                     start_new_session=True, cwd=str(ROOT))
+
+    def output(self) -> str:
+        if not self._log.closed:
+            self._log.flush()
+        return self.log_path.read_text(errors="replace")
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def stop(self, timeout: float = 10.0) -> int:
+        """SIGINT, then SIGTERM, then SIGKILL; return the exit code."""
+        code = stop_process(self.proc, timeout)
+        self._log.close()
+        return code

@@ -1,0 +1,144 @@
+"""The reach-and-grasp trial end to end: real nodes, real DDS on loopback, lockstep simulation."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+from grasp_trial.cli import main, write_report
+from grasp_trial.trial_config import case_path, load_trial
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+CONTROL_PERIOD = 0.002
+
+
+def _strip_run(report: dict[str, Any]) -> dict[str, Any]:
+    """The report without what legitimately differs between runs (wall times, the planner's solve time, file paths)."""
+    out = json.loads(json.dumps(report))
+    out.pop("run", None)
+    out.pop("files", None)
+    out.get("plan", {}).pop("solve_time_s", None)
+    return out
+
+
+@pytest.fixture(scope="module")
+def case_a(tmp_path_factory: pytest.TempPathFactory) -> tuple[int, Path, dict[str, Any]]:
+    out = tmp_path_factory.mktemp("case_a")
+    code = main(["--case", "A", "--output", str(out), "--quiet"])
+    return code, out, json.loads((out / "report.json").read_text())
+
+
+def test_case_a_every_phase_succeeds(case_a: tuple[int, Path, dict[str, Any]]) -> None:
+    code, out, report = case_a
+    assert code == 0, report.get("message")
+    assert report["status"] == "success" and report["failed_phase"] is None
+    assert report["cmc"]["error_mm"] < 1.0
+    assert report["arm"]["final_error_mm"] < 1.0
+    assert report["arm"]["max_tracking_error_mm"] < 5.0
+
+
+def test_case_a_phase_times_in_sim_time(case_a: tuple[int, Path, dict[str, Any]]) -> None:
+    phases = case_a[2]["phases_s"]
+    assert phases["reach"] == pytest.approx(2.0, abs=CONTROL_PERIOD)
+    assert phases["settle"] == pytest.approx(1.0, abs=CONTROL_PERIOD)
+    assert phases["grasp"] == pytest.approx(1.2, abs=CONTROL_PERIOD)
+    assert phases["grasp_start"] == pytest.approx(3.0, abs=CONTROL_PERIOD)
+    assert phases["total"] == pytest.approx(4.2, abs=2 * CONTROL_PERIOD)
+    assert phases["hold"] >= 0.0
+
+
+def test_case_a_fingers_touching_are_reported(case_a: tuple[int, Path, dict[str, Any]]) -> None:
+    report = case_a[2]
+    stopped = report["hand"]["stopped_on_contact"]
+    assert stopped, "with DIP = PIP every planned fingertip penetrates: some finger must stop on contact"
+    touched = {key.split("_")[0] for key in report["contacts"]}
+    assert set(stopped) <= touched, (stopped, report["contacts"])
+    for f in stopped:
+        assert report["fingers"][f]["stopped_on_contact"] is True
+        # A finger stopped on the object closes less than planned at the PIP (DIP coupled to it).
+        assert report["fingers"][f]["reached_deg"]["pip"] < report["fingers"][f]["planned_deg"]["pip"]
+
+
+def test_case_a_planned_angles_equal_the_planner(case_a: tuple[int, Path, dict[str, Any]]) -> None:
+    from grasp_planner.planner import plan_grasp
+
+    trial = load_trial(case_path("A"))
+    plan = plan_grasp(None, trial.object_position, trial.object_axis, trial.radius)
+    report = case_a[2]
+    for f in ("index", "middle", "ring", "little"):
+        for j in ("mcp", "pip", "dip"):
+            assert report["fingers"][f]["planned_deg"][j] == pytest.approx(math.degrees(plan.joints[f"{f}_{j}"]),
+                                                                           abs=1e-9)
+    np.testing.assert_allclose(np.array(report["cmc"]["planned_mm"]) / 1e3, plan.cmc_world, atol=1e-12)
+
+
+def test_case_a_recording_regenerates_the_report(case_a: tuple[int, Path, dict[str, Any]], tmp_path: Path) -> None:
+    _, out, report = case_a
+    again = write_report(out / "trial.mcap", tmp_path, quiet=True)
+    assert _strip_run(json.loads(json.dumps(again))) == _strip_run(report)
+    # and through the command, as a user would
+    res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "report", str(out / "trial.mcap"),
+                          "--output", str(tmp_path / "cli"), "--json", "--no-plots"],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert _strip_run(json.loads(res.stdout)) == _strip_run(report)
+
+
+def test_case_a_plots_are_png(case_a: tuple[int, Path, dict[str, Any]]) -> None:
+    import matplotlib.image as mpimg
+
+    _, out, report = case_a
+    assert set(report["files"]["plots"]) == {"grasp_geometry.png", "hand_tracking.png", "arm_reach.png"}
+    for name in report["files"]["plots"]:
+        data = (out / name).read_bytes()
+        assert data.startswith(PNG_MAGIC)
+        img = mpimg.imread(out / name)
+        assert img.ndim == 3 and img.shape[0] > 200 and img.shape[1] > 200
+        assert float(np.std(img)) > 0.01  # not a blank canvas
+    md = (out / "report.md").read_text()
+    assert "laid out like Table I" in md and "![grasp_geometry.png]" in md
+
+
+def test_lockstep_is_deterministic(case_a: tuple[int, Path, dict[str, Any]], tmp_path: Path) -> None:
+    code = main(["--case", "A", "--output", str(tmp_path), "--quiet", "--no-plots"])
+    assert code == 0
+    again = json.loads((tmp_path / "report.json").read_text())
+    assert _strip_run(again) == _strip_run(case_a[2])
+
+
+def test_unreachable_object_fails_in_planning(tmp_path: Path) -> None:
+    trial = yaml.safe_load(case_path("A").read_text())
+    trial["name"] = "far"
+    trial["object"]["position"] = [0.6, -0.257, 0.0]
+    path = tmp_path / "far.yaml"
+    path.write_text(yaml.safe_dump(trial))
+    res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "--trial", str(path), "--output",
+                          str(tmp_path / "out"), "--no-plots"], capture_output=True, text=True, timeout=180)
+    assert res.returncode == 1, res.stdout + res.stderr
+    assert "FAILED in phase 'plan'" in res.stderr
+    assert "reach" in res.stderr  # says the arm cannot reach it
+    report = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert report["failed_phase"] == "plan" and report["status"] == "failed"
+
+
+def test_bad_arguments_exit_2(tmp_path: Path) -> None:
+    assert main(["--case", "nope", "--output", str(tmp_path)]) == 2
+    assert main(["--bogus-flag"]) == 2
+    assert main(["report", str(tmp_path / "missing.mcap")]) == 2
+
+
+def test_processes_mode_gives_the_same_report(case_a: tuple[int, Path, dict[str, Any]], tmp_path: Path) -> None:
+    res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "--case", "A", "--processes",
+                          "--output", str(tmp_path), "--no-plots", "--quiet"], capture_output=True, text=True,
+                         timeout=300)
+    assert res.returncode == 0, res.stderr
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert report["run"]["processes"] is True
+    assert _strip_run(report) == _strip_run(case_a[2])
