@@ -83,6 +83,9 @@ class Bringup:
         Executor of this process (``events``, ``single``, ``multi``).
     overrides : dict
         Extra parameters per node name, on top of the mode's.
+    log_level : str, optional
+        The in-process nodes' log level (``--ros-args --log-level``), e.g. ``warn`` for quiet runs;
+        nodes in processes log in full to their files in ``log_dir``.
     """
 
     mode: str = "lockstep"
@@ -90,6 +93,7 @@ class Bringup:
     executor: str = "events"
     overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
     log_dir: Path | None = None
+    log_level: str | None = None
 
     def __post_init__(self) -> None:
         self.context = Context()
@@ -114,7 +118,7 @@ class Bringup:
         ``extra_nodes`` are callables ``f(context) -> Node`` for nodes that live in this process
         whatever the mode (the trial executive).
         """
-        rclpy.init(args=[], context=self.context)
+        rclpy.init(args=["--ros-args", *self._log_args()], context=self.context)
         factories = _factories()
         for name in self.node_names():
             cls, script = factories[name]
@@ -134,7 +138,7 @@ class Bringup:
 
     def _launch(self, name: str, script: str, params: dict[str, Any]) -> None:
         exe = Path(sys.executable).parent / script
-        cmd = [str(exe) if exe.exists() else script, "--ros-args"]
+        cmd = [str(exe) if exe.exists() else script, "--ros-args"]  # full logs: they go to files
         for k, v in params.items():
             value = str(v).lower() if isinstance(v, bool) else str(v)
             cmd += ["-p", f"{k}:={value}"]
@@ -142,6 +146,9 @@ class Bringup:
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ),
                                 start_new_session=True)
         self.procs.append((name, proc, log))
+
+    def _log_args(self) -> list[str]:
+        return ["--log-level", self.log_level] if self.log_level else []
 
     def _spin(self) -> None:
         spin_once, stopped = self._executor.spin_once, self._stop.is_set

@@ -50,7 +50,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="keep DDS on loopback in a ROS domain of its own (reserved), so that the trial neither "
                         "sees nor disturbs other graphs; scripts/trial sets it for simulated runs")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress lines, only the report")
+    p.add_argument("-q", "--quiet", action="store_true", help="only the report: no progress lines, node logs from warnings up")
     return p
 
 
@@ -113,7 +113,8 @@ def _run(args: argparse.Namespace) -> int:
     settings = node_parameters("trial.yaml", "trial_executive")
     recorder = Recorder(output / "trial.mcap", deferred=True)
     run_info = {"mode": mode, "processes": bool(args.processes), "executor": args.executor}
-    bringup = Bringup(mode=mode, processes=args.processes, executor=args.executor, log_dir=output / "logs")
+    bringup = Bringup(mode=mode, processes=args.processes, executor=args.executor, log_dir=output / "logs",
+                      log_level="warn" if args.quiet else None)
     holder: dict[str, TrialExecutive] = {}
 
     def make_executive(ctx: Any) -> TrialExecutive:
@@ -189,7 +190,7 @@ def _run(args: argparse.Namespace) -> int:
     if failed_phase:
         print(f"reach-and-grasp: FAILED in phase '{failed_phase}': {message}", file=sys.stderr)
     say(f"[report] from {output / 'trial.mcap'}")
-    write_report(output / "trial.mcap", output, plots=not args.no_plots, quiet=args.quiet)
+    write_report(output / "trial.mcap", output, plots=not args.no_plots, quiet=False)  # -q: the report, without progress lines
     motion = (f" (reach to grasp: {run_info['motion_sim_s']} s sim in {run_info['motion_wall_s']} s wall)"
               if run_info.get("motion_wall_s") is not None and run_info.get("motion_sim_s") is not None else "")
     say(f"[done] {status}; wall {run_info.get('wall_s')} s, sim {run_info.get('trial_time_s')} s{motion}; "

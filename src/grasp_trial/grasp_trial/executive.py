@@ -190,7 +190,10 @@ class TrialExecutive(Node):
         if wall_timeout is None:
             wall_timeout = max(self.p["phase_timeout_min"], self.p["phase_timeout_factor"] * (sim_duration or 0.0))
         self.phase = PhaseState(phase, time.monotonic() + wall_timeout)
-        self.say(f"[{phase}] ...")
+        what = {"scene": "placing the object in the simulation", "plan": "planning the grasp",
+                "home": "moving the arm to the trial's start point", "reach": "reaching (quintic, Cartesian PD)",
+                "grasp": "closing the hand (cubic, joint PD)"}.get(phase, "")
+        self.say(f"[{phase}] {what}".rstrip())
 
     # ------------------------------------------------------------------ the trial
     def _aligned(self, t_ns: int) -> int:
