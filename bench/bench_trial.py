@@ -2,9 +2,11 @@
 """Benchmark: wall time of a whole case-A reach-and-grasp trial in lockstep, and its real-time factor.
 
 Runs the trial (plan, 2 s reach, 1 s settle, 1.2 s grasp = 4.2 s of sim time) in this process on
-each executor, and with one process per node, and prints a markdown table. The trial time counts
-from the moment every node is ready to the grasp's result (start-up and the report excluded; they
-are listed apart). Target: the 4.2 s trial in under 1.5 s wall in-process.
+each executor, and with one process per node, and prints a markdown table. The motion (the 4.2 s
+trial proper: from the reach's start to the grasp's result, ~4.29 s of sim time with the hand's
+settle) is what the target is about; the whole trial adds the scene, the plan and the wait for the
+reach's start on the start grid; start-up and the report are listed apart, in the whole command.
+Target: the 4.2 s trial in under 1.5 s wall in-process.
 """
 
 from __future__ import annotations
@@ -41,25 +43,29 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for label, extra in configs:
-            walls, totals, rtfs = [], [], []
+            motion, walls, totals = [], [], []
             for k in range(repeat):
                 report, total = _run(extra, Path(tmp) / f"{len(rows)}-{k}")
                 run = report["run"]
+                motion.append(run["motion_wall_s"])
                 walls.append(run["wall_s"])
-                rtfs.append(run["real_time_factor"])
                 totals.append(total)
-            sim = report["run"]["trial_time_s"]
-            rows.append((label, sim, statistics.median(walls), min(walls), statistics.median(rtfs),
-                         statistics.median(totals)))
-            print(f"  {label}: {statistics.median(walls):.2f} s", file=sys.stderr, flush=True)
-    print("| configuration | sim time (s) | trial wall, median (s) | best (s) | real-time factor | whole command (s) |")
-    print("|---|---|---|---|---|---|")
-    for label, sim, wall, best, rtf, total in rows:
-        print(f"| {label} | {sim:.2f} | {wall:.2f} | {best:.2f} | {rtf:.2f} | {total:.1f} |")
+            run = report["run"]
+            m = statistics.median(motion)
+            rows.append((label, run["motion_sim_s"], m, min(motion), run["motion_sim_s"] / m, run["trial_time_s"],
+                         statistics.median(walls), statistics.median(totals)))
+            print(f"  {label}: motion {m:.2f} s wall", file=sys.stderr, flush=True)
+    print("| configuration | motion sim (s) | motion wall, median (s) | best (s) | real-time factor "
+          "| whole trial sim (s) | whole trial wall (s) | whole command (s) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for label, msim, mwall, best, rtf, tsim, twall, total in rows:
+        print(f"| {label} | {msim:.2f} | {mwall:.2f} | {best:.2f} | {rtf:.2f} | {tsim:.2f} | {twall:.2f} | {total:.1f} |")
     base = rows[0][2]
     print(f"\nTarget: a 4.2 s trial in < 1.5 s wall in-process: {'met' if base < 1.5 else 'NOT met'} "
-          f"({base:.2f} s with the EventsExecutor). Sim time includes the wait for the reach's start on the "
-          "1 s start grid. Whole command = start-up, trial, shutdown and report.")
+          f"(motion {base:.2f} s median with the EventsExecutor, {rows[0][4]:.2f}x real time). "
+          f"Ratios in this run: SingleThreadedExecutor {rows[1][2] / base:.2f}x, one process per node "
+          f"{rows[2][2] / base:.2f}x the EventsExecutor's motion wall time. Whole command = start-up, trial, "
+          "shutdown and report.")
     return 0
 
 

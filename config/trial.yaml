@@ -24,7 +24,7 @@ trial_executive:
 
     # Timing
     start_lead: 0.2                  # s (sim/node time) between reading the clock and the reach's start
-    start_grid: 1.0                  # s: the reach starts on a multiple of this (sim time), so every periodic
+    start_grid: 0.1                  # s: the reach starts on a multiple of this (sim time), so every periodic
                                      # stream (control 500 Hz, contacts, markers) samples the trial at the same instants
     ready_timeout: 20.0              # wall s for every node, service and action server to come up
     plan_timeout: 10.0               # wall s for the plan
