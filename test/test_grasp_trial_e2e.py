@@ -14,6 +14,7 @@ import pytest
 import yaml
 from grasp_trial.cli import main, write_report
 from grasp_trial.trial_config import case_path, load_trial
+from support.waiting import wait_for
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 CONTROL_PERIOD = 0.002
@@ -113,12 +114,18 @@ def test_lockstep_is_deterministic(case_a: tuple[int, Path, dict[str, Any]], tmp
     assert _strip_run(again) == _strip_run(case_a[2])
 
 
-def test_unreachable_object_fails_in_planning(tmp_path: Path) -> None:
+def _far_trial(tmp_path: Path) -> Path:
+    """Case A with the object 0.35 m out of the arm's reach."""
     trial = yaml.safe_load(case_path("A").read_text())
     trial["name"] = "far"
     trial["object"]["position"] = [0.6, -0.257, 0.0]
     path = tmp_path / "far.yaml"
     path.write_text(yaml.safe_dump(trial))
+    return path
+
+
+def test_unreachable_object_fails_in_planning(tmp_path: Path) -> None:
+    path = _far_trial(tmp_path)
     res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "--trial", str(path), "--output",
                           str(tmp_path / "out"), "--no-plots"], capture_output=True, text=True, timeout=180)
     assert res.returncode == 1, res.stdout + res.stderr
@@ -142,3 +149,39 @@ def test_processes_mode_gives_the_same_report(case_a: tuple[int, Path, dict[str,
     report = json.loads((tmp_path / "report.json").read_text())
     assert report["run"]["processes"] is True
     assert _strip_run(report) == _strip_run(case_a[2])
+
+
+def _nodes_on_domain(domain: int) -> list[str]:
+    """Command lines of the suite's node processes running on ROS domain ``domain``."""
+    found = []
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            cmd = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            env = (proc / "environ").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if "_node" in cmd and f"ROS_DOMAIN_ID={domain}".encode() in env:
+            found.append(cmd)
+    return found
+
+
+def test_a_failing_trial_with_processes_stops_every_node(tmp_path: Path, domain_id: int) -> None:
+    path = _far_trial(tmp_path)
+    res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "--trial", str(path), "--processes",
+                          "--output", str(tmp_path / "out"), "--no-plots", "--quiet"], capture_output=True, text=True,
+                         timeout=180)
+    assert res.returncode == 1, res.stdout + res.stderr          # a failure, not a crash
+    assert "FAILED in phase 'plan'" in res.stderr
+    assert _nodes_on_domain(domain_id) == []
+
+
+def test_nodes_of_a_killed_trial_die_with_it(tmp_path: Path, domain_id: int) -> None:
+    proc = subprocess.Popen([str(Path(sys.executable).parent / "reach-and-grasp"), "--processes", "--output",
+                             str(tmp_path), "--no-plots", "--quiet"], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    assert wait_for(lambda: len(_nodes_on_domain(domain_id)) == 4, 60.0)
+    proc.kill()                                                   # SIGKILL: no clean-up code runs
+    proc.wait(timeout=10)
+    assert wait_for(lambda: _nodes_on_domain(domain_id) == [], 15.0), _nodes_on_domain(domain_id)

@@ -33,13 +33,12 @@ from typing import Any
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from grasp_common.hand_model import load_hand
-from grasp_common.ros import COMMAND_QOS, STATE_QOS, declare_from_yaml, ns_to_stamp, stamp_to_ns
+from grasp_common.ros import COMMAND_QOS, STATE_QOS, declare_from_yaml, finish_goal, ns_to_stamp, stamp_to_ns
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -63,7 +62,6 @@ class _Latest:
 @dataclass
 class _ActionGoal:
     handle: ServerGoalHandle
-    future: Future
     last_feedback_ns: int | None = None
 
 
@@ -100,6 +98,7 @@ class DlrHandDriverNode(Node):
         self._latest: _Latest | None = None
         self._fresh = Freshness(self._state_timeout_ns)
         self._goals: dict[Any, _ActionGoal] = {}
+        self._results: dict[bytes, tuple[str, Grasp.Result]] = {}  # finished goals (status, result), for _finish
         self._traj_count = 0
         self._saturated_cycles = 0
         self._cycles = 0
@@ -125,9 +124,11 @@ class DlrHandDriverNode(Node):
         if diag_rate > 0:
             self.create_timer(1.0 / diag_rate, self._publish_diagnostics, clock=steady,
                               callback_group=MutuallyExclusiveCallbackGroup())
-        self._action = ActionServer(self, Grasp, "~/grasp", execute_callback=self._execute,
-                                    goal_callback=self._on_goal, cancel_callback=self._on_cancel,
-                                    callback_group=ReentrantCallbackGroup())
+        # A goal runs in the control cycles; its execute callback runs once, when its outcome is
+        # known (see _on_accepted): no coroutine waits meanwhile (rclpy's Future busy-yields).
+        self._action = ActionServer(self, Grasp, "~/grasp", execute_callback=self._finish,
+                                    goal_callback=self._on_goal, handle_accepted_callback=self._on_accepted,
+                                    cancel_callback=self._on_cancel, callback_group=ReentrantCallbackGroup())
         self.get_logger().info(
             f"DLR-HIT-Hand II driver: {self._state_topic} -> {p['command_topic']}, trigger {self._trigger}"
             + (f" at {rate:g} Hz" if self._trigger == "timer" else "") + f", action {self._action_name()}")
@@ -242,7 +243,8 @@ class DlrHandDriverNode(Node):
         self._last_outcome = outcome
         entry = self._goals.pop(outcome.token, None)
         if entry is not None:
-            entry.future.set_result(outcome)
+            self._log_outcome("grasp goal", outcome)
+            self._conclude(entry.handle, outcome.status, self._result(outcome))
             return
         self._log_outcome("joint trajectory", outcome)
 
@@ -263,10 +265,10 @@ class DlrHandDriverNode(Node):
             ok = self.controller.cancel(bytes(goal_handle.goal_id.uuid))
         return CancelResponse.ACCEPT if ok else CancelResponse.REJECT
 
-    async def _execute(self, goal_handle: ServerGoalHandle) -> Grasp.Result:
+    def _on_accepted(self, goal_handle: ServerGoalHandle) -> None:
+        """Start an accepted goal in the controller, or refuse it (aborted, with the reason)."""
         req = goal_handle.request
         token = bytes(goal_handle.goal_id.uuid)
-        future: Future = Future()
         with self._lock:
             try:
                 current = self.controller.target
@@ -277,24 +279,25 @@ class DlrHandDriverNode(Node):
                                  duration=req.duration, default_duration=self._default_duration,
                                  clamp=bool(req.clamp_to_limits), tolerances=self._tolerances)
                 self.controller.begin(token, goal, stamp_to_ns(req.start_time))
-                self._goals[token] = _ActionGoal(goal_handle, future)
+                self._goals[token] = _ActionGoal(goal_handle)
             except (GoalError, GoalRefused) as exc:
                 refused = str(exc)
             else:
                 refused = ""
         if refused:
             self.get_logger().warning(f"grasp goal refused: {refused}", throttle_duration_sec=0.5)
-            goal_handle.abort()
-            return Grasp.Result(success=False, message=f"refused: {refused}")
-        outcome: Outcome = await future
-        self._log_outcome("grasp goal", outcome)
-        if outcome.status == "succeeded":
-            goal_handle.succeed()
-        elif outcome.status == "canceled" and goal_handle.is_cancel_requested:
-            goal_handle.canceled()
-        else:
-            goal_handle.abort()
-        return self._result(outcome)
+            self._conclude(goal_handle, "aborted", Grasp.Result(success=False, message=f"refused: {refused}"))
+
+    def _conclude(self, goal_handle: ServerGoalHandle, status: str, result: Grasp.Result) -> None:
+        """A goal's end: keep its result and let its execute callback run."""
+        self._results[bytes(goal_handle.goal_id.uuid)] = (status, result)
+        goal_handle.execute()
+
+    def _finish(self, goal_handle: ServerGoalHandle) -> Grasp.Result:
+        """Execute callback: the goal's terminal state and result (it has them when this runs)."""
+        status, result = self._results.pop(bytes(goal_handle.goal_id.uuid))
+        finish_goal(goal_handle, status)
+        return result
 
     @staticmethod
     def _result(o: Outcome) -> Grasp.Result:
@@ -401,8 +404,11 @@ class DlrHandDriverNode(Node):
             with self._lock:
                 outcome = self.controller.preempt("the driver is shutting down")
             self._goals.pop(token, None)
-            if outcome is not None and not entry.future.done():
-                entry.future.set_result(outcome)
+            if outcome is not None:
+                try:  # answered if an executor still spins this node
+                    self._conclude(entry.handle, outcome.status, self._result(outcome))
+                except Exception:  # noqa: S110 - best effort at shutdown
+                    pass
         super().destroy_node()
 
 

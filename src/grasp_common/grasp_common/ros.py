@@ -104,9 +104,12 @@ def declare_from_yaml(node: Node, default_file: str | os.PathLike[str], *, node_
 
 
 def _print_help(prog: str, description: str, params_file: str | os.PathLike[str] | None, node_name: str) -> None:
-    print(f"usage: {prog} [-h] [--ros-args [-p NAME:=VALUE ...] [--params-file FILE] [-r __node:=NAME]]")
+    print(f"usage: {prog} [-h] [--executor {{{','.join(EXECUTORS)}}}] "
+          "[--ros-args [-p NAME:=VALUE ...] [--params-file FILE] [-r __node:=NAME]]")
     if description:
         print(f"\n{description}")
+    print(f"\n  --executor KIND   rclpy executor: {', '.join(EXECUTORS)} (default: ${EXECUTOR_ENV}, else "
+          f"{DEFAULT_EXECUTOR}, the fastest)")
     if params_file is not None:
         path = resolve(params_file)
         print(f"\nparameters (defaults from {path}):")
@@ -117,10 +120,56 @@ def _print_help(prog: str, description: str, params_file: str | os.PathLike[str]
             print(f"  (cannot read: {exc})")
 
 
+def finish_goal(handle: Any, status: str) -> None:
+    """Put an action goal in its terminal state: ``succeeded``, ``canceled`` (when a cancel was
+    requested; otherwise aborted) or anything else = aborted."""
+    if status == "succeeded":
+        handle.succeed()
+    elif status == "canceled" and handle.is_cancel_requested:
+        handle.canceled()
+    else:
+        handle.abort()
+
+
+EXECUTORS = ("events", "single", "multi")
+"""Executor names of :func:`make_executor` (and of the nodes' ``--executor`` flag)."""
+EXECUTOR_ENV = "GRASP_EXECUTOR"
+"""Environment variable with the default ``--executor`` of every node entry point."""
+DEFAULT_EXECUTOR = "events"
+
+
+def make_executor(kind: str, context: Context) -> Any:
+    """An executor by name: ``events`` (rclpy's EventsExecutor, the fastest), ``single`` or ``multi``.
+
+    Drive an EventsExecutor with :func:`spin_until_shutdown` (a ``spin_once`` loop): its ``spin``
+    does not fire timers reliably in Jazzy's rclpy.
+    """
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    if kind == "single":
+        return SingleThreadedExecutor(context=context)
+    if kind == "multi":
+        return MultiThreadedExecutor(context=context)
+    raise ValueError(f"unknown executor {kind!r}; expected one of {', '.join(EXECUTORS)}")
+
+
+def spin_until_shutdown(executor: Any, context: Context, stop: Callable[[], bool] = lambda: False,
+                        period: float = 0.05) -> None:
+    """Spin ``executor`` one event at a time until ``context`` shuts down or ``stop()`` is true."""
+    spin_once, ok = executor.spin_once, context.ok
+    while ok() and not stop():
+        spin_once(timeout_sec=period)
+
+
 def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None, *,
              description: str = "", params_file: str | os.PathLike[str] | None = None,
-             node_name: str = "", multithreaded: bool = False) -> int:
+             node_name: str = "") -> int:
     """Run one node until SIGINT/SIGTERM, then shut down cleanly; return a process exit code.
+
+    The command line is ``NAME [-h] [--executor events|single|multi] [--ros-args ...]``; the
+    executor defaults to ``$GRASP_EXECUTOR``, else ``events``.
 
     Parameters
     ----------
@@ -130,25 +179,33 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None, *,
         Command-line arguments (default: ``sys.argv``), including ``--ros-args ...``.
     description, params_file, node_name : str
         What ``--help`` prints: a description and the parameters with their defaults.
-    multithreaded : bool
-        Spin on a MultiThreadedExecutor instead of a SingleThreadedExecutor.
     """
     argv = list(args) if args is not None else list(sys.argv)
     own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    prog = os.path.basename(argv[0]) if argv else "node"
     if "-h" in own or "--help" in own:
-        _print_help(os.path.basename(argv[0]) if argv else "node", description, params_file, node_name)
+        _print_help(prog, description, params_file, node_name)
         return 0
+    kind = os.environ.get(EXECUTOR_ENV) or DEFAULT_EXECUTOR
+    rest = list(own)
+    if "--executor" in rest:
+        i = rest.index("--executor")
+        kind = rest[i + 1] if i + 1 < len(rest) else ""
+        del rest[i:i + 2]
+    if kind not in EXECUTORS or rest:
+        what = f"unknown executor {kind!r}" if kind not in EXECUTORS else f"unknown arguments {rest}"
+        print(f"{prog}: error: {what} (see --help; executors: {', '.join(EXECUTORS)})", file=sys.stderr)
+        return 2
     context = Context()
     # A non-default context gets no signal handlers unless asked: SIGINT/SIGTERM must end spin().
     rclpy.init(args=argv, context=context, signal_handler_options=SignalHandlerOptions.ALL)
     node: Node | None = None
-    executor = (MultiThreadedExecutor(context=context) if multithreaded
-                else SingleThreadedExecutor(context=context))
+    executor = make_executor(kind, context)
     code = 0
     try:
         node = factory(context=context)
         executor.add_node(node)
-        executor.spin()
+        spin_until_shutdown(executor, context)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ConfigError, ValueError) as exc:

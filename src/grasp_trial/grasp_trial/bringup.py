@@ -11,6 +11,7 @@ Modes (``Bringup.mode``):
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -20,13 +21,13 @@ from typing import Any
 
 import rclpy
 from grasp_common.processes import stop_process
+from grasp_common.ros import make_executor, spin_until_shutdown
 from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 MODES = ("lockstep", "realtime", "hardware")
-EXECUTORS = ("events", "single", "multi")
 
 
 def node_overrides(mode: str) -> dict[str, dict[str, Any]]:
@@ -56,17 +57,15 @@ def _factories() -> dict[str, tuple[Any, str]]:
             "dlr_hand_driver": (DlrHandDriverNode, "dlr_hand_driver_node")}
 
 
-def make_executor(kind: str, context: Context) -> Any:
-    """An executor by name: ``events`` (rclpy's EventsExecutor, the fastest), ``single`` or ``multi``."""
-    if kind == "events":
-        from rclpy.experimental import EventsExecutor
+def _die_with_parent() -> None:
+    """In a launched node (before exec): SIGTERM when the trial's process dies, however it dies
+    (Linux ``PR_SET_PDEATHSIG``), so that no node outlives a crashed or killed trial."""
+    import ctypes
 
-        return EventsExecutor(context=context)
-    if kind == "single":
-        return SingleThreadedExecutor(context=context)
-    if kind == "multi":
-        return MultiThreadedExecutor(context=context)
-    raise ValueError(f"unknown executor {kind!r}; expected one of {EXECUTORS}")
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):  # not Linux: the trial's own shutdown still stops the nodes
+        pass
 
 
 @dataclass
@@ -144,17 +143,15 @@ class Bringup:
             cmd += ["-p", f"{k}:={value}"]
         log = open(self.log_dir / f"{name}.log", "wb") if self.log_dir else subprocess.DEVNULL
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ),
-                                start_new_session=True)
+                                start_new_session=True, preexec_fn=_die_with_parent)
         self.procs.append((name, proc, log))
 
     def _log_args(self) -> list[str]:
         return ["--log-level", self.log_level] if self.log_level else []
 
     def _spin(self) -> None:
-        spin_once, stopped = self._executor.spin_once, self._stop.is_set
         try:
-            while not stopped():
-                spin_once(timeout_sec=0.05)
+            spin_until_shutdown(self._executor, self.context, self._stop.is_set)
         except ExternalShutdownException:
             pass
         except BaseException as exc:  # reported by the caller

@@ -156,7 +156,7 @@ def _run(args: argparse.Namespace) -> int:
         wall0 = time.monotonic()
         run_info["startup_s"] = round(startup, 3)
         sim0 = exe.now_ns()
-        task: Future = bringup.executor_obj.create_task(exe.run_trial)
+        task: Future = bringup.executor_obj.create_task(exe.run_trial_task)
         while not task.done():
             time.sleep(0.005)
             if time.monotonic() > exe.phase.deadline:
@@ -166,9 +166,9 @@ def _run(args: argparse.Namespace) -> int:
                 raise TrialFailure(exe.phase.name, f"node process(es) exited: {', '.join(dead)}")
             if bringup.error is not None:
                 raise TrialFailure(exe.phase.name, f"executor error: {bringup.error!r}")
-        exc = task.exception()
-        if exc is not None:
-            raise exc
+        outcome = task.result()
+        if isinstance(outcome, BaseException):
+            raise outcome
         status, failed_phase, message = "success", None, "every phase succeeded"
     except TrialFailure as f:
         failed_phase, message = f.phase, f.message

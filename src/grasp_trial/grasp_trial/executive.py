@@ -218,6 +218,17 @@ class TrialExecutive(Node):
             raise TrialFailure(phase, f"the {phase} goal was rejected by {client._action_name} (see its log)")
         return handle
 
+    async def run_trial_task(self) -> dict[str, Any] | BaseException:
+        """:meth:`run_trial` as an executor task: its exception is returned, not raised.
+
+        An exception raised out of a task crashes rclpy's EventsExecutor (Jazzy) in some set-ups
+        (seen with the executive alone in its process: a segmentation fault).
+        """
+        try:
+            return await self.run_trial()
+        except BaseException as exc:  # handed to the caller, which raises it
+            return exc
+
     async def run_trial(self) -> dict[str, Any]:
         """The whole trial; raises :class:`TrialFailure` naming the phase that failed."""
         tr = self.trial

@@ -31,11 +31,18 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point
 from grasp_common.arm_model import load_arm
-from grasp_common.ros import COMMAND_QOS, STATE_QOS, declare_from_yaml, ns_to_stamp, run_node, stamp_to_ns
+from grasp_common.ros import (
+    COMMAND_QOS,
+    STATE_QOS,
+    declare_from_yaml,
+    finish_goal,
+    ns_to_stamp,
+    run_node,
+    stamp_to_ns,
+)
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.node import Node
-from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
 from grasp_interfaces.action import Reach
@@ -93,7 +100,7 @@ class ManusDriverNode(Node):
 
         # Goal bookkeeping (the controller holds the goal itself).
         self._goal_handle: ServerGoalHandle | None = None
-        self._goal_future: Future | None = None
+        self._results: dict[bytes, tuple[str, Reach.Result]] = {}  # finished goals (status, result), for _finish
         self._last_feedback_ns = 0
         self._last_rejection = ""
         self._cycles_at_diag = 0
@@ -104,8 +111,11 @@ class ManusDriverNode(Node):
         self._cmd_pub = self.create_publisher(JointState, str(p["command_topic"]), COMMAND_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, str(p["diagnostics_topic"]), 10)
         self.create_subscription(JointState, str(p["state_topic"]), self._on_state, STATE_QOS)
-        self._action = ActionServer(self, Reach, "~/reach", execute_callback=self._execute,
+        # A goal runs in the control cycles; its execute callback runs once, when its outcome is
+        # known (see _on_accepted): no coroutine waits meanwhile (rclpy's Future busy-yields).
+        self._action = ActionServer(self, Reach, "~/reach", execute_callback=self._finish,
                                     goal_callback=lambda _goal: GoalResponse.ACCEPT,
+                                    handle_accepted_callback=self._on_accepted,
                                     cancel_callback=self._on_cancel)
         if self.trigger == "timer":
             self._timer = self.create_timer(1.0 / float(p["control_rate"]), self._on_timer)
@@ -240,9 +250,9 @@ class ManusDriverNode(Node):
             fb.desired = _point(cycle.feedback.desired)
             fb.position = _point(cycle.feedback.position)
             handle.publish_feedback(fb)
-        if cycle.outcome is not None and self._goal_future is not None:
-            future, self._goal_future, self._goal_handle = self._goal_future, None, None
-            future.set_result(cycle.outcome)
+        if cycle.outcome is not None and handle is not None:
+            self._goal_handle = None
+            self._conclude(handle, cycle.outcome)
 
     # ------------------------------------------------------------------ action
     def _on_cancel(self, _handle: ServerGoalHandle) -> CancelResponse:
@@ -250,7 +260,8 @@ class ManusDriverNode(Node):
             self.controller.cancel()
         return CancelResponse.ACCEPT
 
-    async def _execute(self, handle: ServerGoalHandle) -> Reach.Result:
+    def _on_accepted(self, handle: ServerGoalHandle) -> None:
+        """Start an accepted goal in the controller, or refuse it (aborted, with the reason)."""
         goal = handle.request
         target = (goal.target.point.x, goal.target.point.y, goal.target.point.z)
         frame = goal.target.header.frame_id
@@ -262,28 +273,30 @@ class ManusDriverNode(Node):
                 problem = self.controller.submit(target, goal.duration, goal.settle_time,
                                                  stamp_to_ns(goal.start_time))
             if problem is None:
-                future: Future = Future()
-                self._goal_handle, self._goal_future = handle, future
+                self._goal_handle = handle
                 self._last_feedback_ns = 0
         if problem is not None:
             self._last_rejection = problem
             self.get_logger().warn(f"reach goal refused: {problem}")
-            handle.abort()
-            return Reach.Result(success=False, message=f"refused: {problem}", final_error=math.nan,
-                                max_error=math.nan)
+            self._results[bytes(handle.goal_id.uuid)] = ("aborted", Reach.Result(
+                success=False, message=f"refused: {problem}", final_error=math.nan, max_error=math.nan))
+            handle.execute()
+            return
         self.get_logger().info(f"reach goal accepted: CMC target ({target[0]:.4f}, {target[1]:.4f}) m")
-        outcome: Outcome = await future
-        result = Reach.Result(
+
+    def _conclude(self, handle: ServerGoalHandle, outcome: Outcome) -> None:
+        """A goal's outcome from the control cycle: keep its result and let its execute callback run."""
+        self._results[bytes(handle.goal_id.uuid)] = (outcome.status, Reach.Result(
             success=outcome.success, message=outcome.message, final_error=outcome.final_error,
             max_error=outcome.max_error, start_position=_point(outcome.start_position),
-            final_position=_point(outcome.final_position), saturated=outcome.saturated, elapsed=outcome.elapsed)
-        if outcome.status == "succeeded":
-            handle.succeed()
-        elif outcome.status == "canceled" and handle.is_cancel_requested:
-            handle.canceled()
-        else:
-            handle.abort()
+            final_position=_point(outcome.final_position), saturated=outcome.saturated, elapsed=outcome.elapsed))
         self.get_logger().info(f"reach goal {outcome.status}: {outcome.message}")
+        handle.execute()
+
+    def _finish(self, handle: ServerGoalHandle) -> Reach.Result:
+        """Execute callback: the goal's terminal state and result (it has them when this runs)."""
+        status, result = self._results.pop(bytes(handle.goal_id.uuid))
+        finish_goal(handle, status)
         return result
 
     # ------------------------------------------------------------------ diagnostics
