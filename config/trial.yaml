@@ -20,6 +20,10 @@ trial_executive:
       - /sim_backend/scene_markers:visualization_msgs/msg/MarkerArray
       - /grasp_planner/plan_markers:visualization_msgs/msg/MarkerArray
       - /diagnostics:diagnostic_msgs/msg/DiagnosticArray
+    # History depth of each recorded topic's reader (reliable): the backlog the recorder may fall
+    # behind by without losing a message (5000 = 10 s of a 500 Hz stream; with one process per node
+    # the executive lagged by over 80 messages)
+    record_depth: 5000
     events_topic: /trial/events      # JSON events (std_msgs/String) written into the recording
 
     # Timing
@@ -30,6 +34,7 @@ trial_executive:
     plan_timeout: 10.0               # wall s for the plan
     phase_timeout_factor: 10.0       # a motion phase fails after factor x its sim duration in wall time
     phase_timeout_min: 20.0          # ... but never sooner than this, wall s
+    command_gap_warning: 0.010       # s: a longer pause in a driver's commands during the motion is a report warning
     progress_period: 0.25            # s of trial time between progress lines
     home_tolerance: 0.002            # m: farther than this from the trial's start point, the arm is first moved there
     home_duration: 2.0               # s for that preliminary move

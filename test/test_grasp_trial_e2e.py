@@ -43,6 +43,10 @@ def test_case_a_every_phase_succeeds(case_a: tuple[int, Path, dict[str, Any]]) -
     assert report["cmc"]["error_mm"] < 1.0
     assert report["arm"]["final_error_mm"] < 1.0
     assert report["arm"]["max_tracking_error_mm"] < 5.0
+    # Lockstep answers every state: the commands come every control period, no pause, no warning.
+    for driver in ("arm", "hand"):
+        assert report["control"][driver]["max_gap_ms"] == pytest.approx(1e3 * CONTROL_PERIOD)
+    assert not any("paused" in w for w in report["warnings"])
 
 
 def test_case_a_phase_times_in_sim_time(case_a: tuple[int, Path, dict[str, Any]]) -> None:

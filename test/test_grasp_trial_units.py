@@ -141,3 +141,27 @@ def test_tracking_error_sign() -> None:
     tr = hand_tracking(data)
     i = data.hand.names.index("index_mcp")
     assert tr["error"][:, i].max() > 0 and tr["error"][:, i].min() >= -1e-12
+
+
+def test_command_gaps_within_the_window() -> None:
+    from grasp_trial.report import command_gaps
+
+    t = np.concatenate([np.arange(0.0, 1.0, 0.002), [1.2, 1.202]])
+    g = command_gaps(t, 0.0, 1.1)
+    assert g["commands"] == 500 and g["max_gap_ms"] == pytest.approx(2.0) and g["median_gap_ms"] == pytest.approx(2.0)
+    assert command_gaps(t, 0.0, 2.0)["max_gap_ms"] == pytest.approx(1200.0 - 998.0)
+    assert math.isnan(command_gaps(t, 5.0, 6.0)["max_gap_ms"])
+
+
+def test_a_paused_controller_is_a_report_warning() -> None:
+    data = _synthetic()
+    steady = np.arange(2.0, 6.3, 0.002)
+    data.command_times = {"arm": steady, "hand": steady}
+    report = build_report(data, load_arm(), command_gap_warning=0.01)
+    assert report["control"]["hand"]["max_gap_ms"] == pytest.approx(2.0)
+    assert not any("paused" in w for w in report["warnings"])
+    data.command_times["hand"] = steady[(steady < 5.5) | (steady > 5.7)]   # 0.2 s without a hand command
+    report = build_report(data, load_arm(), command_gap_warning=0.01)
+    assert report["control"]["hand"]["max_gap_ms"] == pytest.approx(202.0, abs=0.5)
+    assert any("hand driver's commands paused for up to 202" in w for w in report["warnings"])
+    assert "| hand |" in render_markdown(report)

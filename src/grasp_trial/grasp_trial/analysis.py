@@ -5,9 +5,11 @@ from __future__ import annotations
 import json
 import os
 
+import numpy as np
 from grasp_common.arm_model import load_arm
 from grasp_common.config import node_parameters
 from grasp_common.hand_model import JOINT_NAMES
+from grasp_common.ros import stamp_to_ns
 
 from grasp_trial.recording import read_recording
 from grasp_trial.report import NS, TrialData, series_from_messages
@@ -20,8 +22,10 @@ def load_trial_data(path: str | os.PathLike[str]) -> TrialData:
     arm_topic = next(t for t in topics if t.endswith("manus/joint_states"))
     hand_topic = next(t for t in topics if t.endswith("dlr_hand/joint_states"))
     contact_topic = next((t for t, ty in topics.items() if ty.endswith("ContactArray")), None)
+    command_topics = {name: t for name, suffix in (("arm", "manus/joint_commands"), ("hand", "dlr_hand/joint_commands"))
+                      for t in topics if t.endswith(suffix)}
     events_topic = settings["events_topic"]
-    wanted = {arm_topic, hand_topic, events_topic} | ({contact_topic} if contact_topic else set())
+    wanted = {arm_topic, hand_topic, events_topic, *command_topics.values()} | ({contact_topic} if contact_topic else set())
     rec = read_recording(path, wanted)
     events = {}
     for _, msg in rec.messages(events_topic):
@@ -41,7 +45,9 @@ def load_trial_data(path: str | os.PathLike[str]) -> TrialData:
             if msg.contacts:
                 contacts.append(((t_ns - origin) / NS, [{"finger": c.finger, "link": c.link, "joint": c.joint,
                                               "normal_force": c.normal_force} for c in msg.contacts]))
-    return TrialData(events=events,
+    command_times = {name: np.array([(stamp_to_ns(m.header.stamp) - origin) / NS for _, m in rec.messages(t)])
+                     for name, t in command_topics.items()}
+    return TrialData(events=events, command_times=command_times,
                      arm=series_from_messages(rec.messages(arm_topic), list(arm.joint_names), origin),
                      hand=series_from_messages(rec.messages(hand_topic), list(JOINT_NAMES), origin),
                      contacts=contacts)

@@ -74,7 +74,7 @@ def write_report(recording: Path, output: Path, *, plots: bool = True, quiet: bo
 
     arm = load_arm()
     data = load_trial_data(recording)
-    report = build_report(data, arm)
+    report = build_report(data, arm, node_parameters("trial.yaml", "trial_executive")["command_gap_warning"])
     output.mkdir(parents=True, exist_ok=True)
     files = []
     if plots:

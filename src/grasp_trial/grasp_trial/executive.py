@@ -23,6 +23,7 @@ from grasp_planner.conversions import make_request, quaternion_from_axis, respon
 from rclpy.action import ActionClient
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -119,7 +120,8 @@ class TrialExecutive(Node):
         for entry in self.p["record_topics"]:
             topic, _, type_name = entry.partition(":")
             cls = message_class(type_name)
-            self._subs.append(self.create_subscription(cls, topic, self._recorder_cb(topic, type_name), 50,
+            qos = QoSProfile(depth=int(self.p["record_depth"]), reliability=ReliabilityPolicy.RELIABLE)
+            self._subs.append(self.create_subscription(cls, topic, self._recorder_cb(topic, type_name), qos,
                                                        raw=True, callback_group=group))
         self._arm_topic = next((e.partition(":")[0] for e in self.p["record_topics"] if "/manus/joint_states" in e),
                                "/manus/joint_states")

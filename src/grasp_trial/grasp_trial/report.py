@@ -78,6 +78,8 @@ class TrialData:
     arm: Series
     hand: Series
     contacts: list[tuple[float, list[dict[str, Any]]]] = field(default_factory=list)
+    command_times: dict[str, Array] = field(default_factory=dict)
+    """Per driver (``arm``, ``hand``): the stamps of its commands, s from the reach's start."""
 
 
 def _deg(x: float) -> float:
@@ -140,8 +142,26 @@ def arm_tracking(data: TrialData, arm: ArmModel) -> dict[str, Any]:
             "error": np.linalg.norm(p_des - cmc[:, :2], axis=1)}
 
 
-def build_report(data: TrialData, arm: ArmModel) -> dict[str, Any]:
-    """The report as a JSON-ready dict."""
+def command_gaps(times: Array, start: float, end: float) -> dict[str, float | int]:
+    """The pauses of a driver's command stream within ``[start, end]`` (s).
+
+    In lockstep every state is answered, so the gaps equal the control period; in real time a
+    longer gap means the driver (or the machine) did not keep up.
+    """
+    t = np.sort(times[(times >= start) & (times <= end)])
+    if t.size < 2:
+        return {"commands": int(t.size), "max_gap_ms": math.nan, "median_gap_ms": math.nan}
+    gaps = np.diff(t)
+    return {"commands": int(t.size), "max_gap_ms": float(1e3 * gaps.max()), "median_gap_ms": float(1e3 * np.median(gaps))}
+
+
+def build_report(data: TrialData, arm: ArmModel, command_gap_warning: float = 0.01) -> dict[str, Any]:
+    """The report as a JSON-ready dict.
+
+    ``command_gap_warning`` (s): a longer pause in a driver's commands during the motion gets a
+    warning (the controller was not running as designed: real time on a machine that did not
+    keep up).
+    """
     ev = data.events
     trial = ev.get("trial", {})
     plan = ev.get("plan", {})
@@ -226,6 +246,17 @@ def build_report(data: TrialData, arm: ArmModel) -> dict[str, Any]:
         report["hand_tracking_max_error_deg"] = {
             f"{f}_{j}": _deg(float(np.max(np.abs(tracking["error"][:, names.index(f"{f}_{j}")]))))
             for f in FINGER_ORDER for j in ("mcp", "pip")}
+    if data.command_times and "reach_goal" in ev:
+        start_t, end_t = float(ev["reach_goal"].get("start_s", 0.0)), trial_end(data)
+        control = {name: command_gaps(times, start_t, end_t) for name, times in data.command_times.items()}
+        report["control"] = control
+        for name, c in control.items():
+            if c["max_gap_ms"] > 1e3 * command_gap_warning:
+                report["warnings"].append(
+                    f"the {name} driver's commands paused for up to {c['max_gap_ms']:.1f} ms during the motion "
+                    f"(median period {c['median_gap_ms']:.2f} ms): the controller did not run as designed, so "
+                    "these results may not show it (in real time the machine did not keep up; lockstep cannot "
+                    "pause)")
     for v in report["fingers"].values():
         if v.get("tip_clearance_mm", 0.0) < 0.0:
             report["warnings"].append("planned fingertips penetrate the object (DIP = PIP coupling): "
@@ -306,6 +337,12 @@ def render_markdown(report: dict[str, Any]) -> str:
     if phases:
         lines += ["## Phases (s of sim time)", "", "| " + " | ".join(phases) + " |", "|" + "---|" * len(phases),
                   "| " + " | ".join(_fmt(v, 3) for v in phases.values()) + " |", ""]
+    control = report.get("control")
+    if control:
+        lines += ["## Control loops (commands during the motion)", "", "| driver | commands | median period (ms) | "
+                  "longest pause (ms) |", "|---|---|---|---|"]
+        lines += [f"| {n} | {c['commands']} | {_fmt(c['median_gap_ms'], 2)} | {_fmt(c['max_gap_ms'], 2)} |"
+                  for n, c in control.items()] + [""]
     if report.get("warnings"):
         lines += ["## Warnings", ""] + [f"- {w}" for w in report["warnings"]] + [""]
     return "\n".join(lines)
