@@ -162,12 +162,13 @@ def _nodes_on_domain(domain: int) -> list[str]:
         if not proc.name.isdigit():
             continue
         try:
-            cmd = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            argv = (proc / "cmdline").read_bytes().split(b"\0")
             env = (proc / "environ").read_bytes().split(b"\0")
         except OSError:
             continue
-        if "_node" in cmd and f"ROS_DOMAIN_ID={domain}".encode() in env:
-            found.append(cmd)
+        script = Path(argv[1].decode(errors="replace")).name if len(argv) > 1 else ""   # python SCRIPT ...
+        if script.endswith("_node") and f"ROS_DOMAIN_ID={domain}".encode() in env:
+            found.append(b" ".join(argv).decode(errors="replace"))
     return found
 
 

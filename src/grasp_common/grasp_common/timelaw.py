@@ -54,7 +54,9 @@ def time_law(law: Law, tau: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.
         dds = dds * tc + 2.0 * ds
         ds = ds * tc + s
         s = s * tc + c[k]
-    return s, np.where(inside, ds, 0.0), np.where(inside, dds, 0.0)
+    # Both laws rise monotonically from 0 to 1; rounding near tau = 1 can give 1 + 2e-16, which
+    # would put a motion (ever so slightly) past its target.
+    return np.clip(s, 0.0, 1.0), np.where(inside, ds, 0.0), np.where(inside, dds, 0.0)
 
 
 @dataclass(frozen=True)

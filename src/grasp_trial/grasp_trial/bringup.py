@@ -15,6 +15,7 @@ import signal
 import subprocess
 import sys
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -57,15 +58,27 @@ def _factories() -> dict[str, tuple[Any, str]]:
             "dlr_hand_driver": (DlrHandDriverNode, "dlr_hand_driver_node")}
 
 
-def _die_with_parent() -> None:
-    """In a launched node (before exec): SIGTERM when the trial's process dies, however it dies
-    (Linux ``PR_SET_PDEATHSIG``), so that no node outlives a crashed or killed trial."""
-    import ctypes
+def _die_with_parent(parent: int) -> Callable[[], None]:
+    """For a launched node (run in the child before exec): be killed when the trial's process
+    ``parent`` dies, however it dies (Linux ``PR_SET_PDEATHSIG``), so that no node outlives a
+    crashed or killed trial. A parent that died before the call is caught by the ``getppid`` check.
 
-    try:
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
-    except (OSError, AttributeError):  # not Linux: the trial's own shutdown still stops the nodes
-        pass
+    SIGKILL, not SIGTERM: a SIGTERM that lands while rclpy is still initializing is swallowed by
+    its signal handler (seen under load: the node then ran on). A node killed this way leaves the
+    hardware to its command timeout (zero torque), as the hardware contract requires anyway.
+    """
+
+    def preexec() -> None:
+        import ctypes
+
+        try:
+            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG = 1
+        except (OSError, AttributeError):  # not Linux: the trial's own shutdown still stops the nodes
+            return
+        if os.getppid() != parent:   # the trial died between fork and prctl
+            os._exit(1)
+
+    return preexec
 
 
 @dataclass
@@ -143,7 +156,7 @@ class Bringup:
             cmd += ["-p", f"{k}:={value}"]
         log = open(self.log_dir / f"{name}.log", "wb") if self.log_dir else subprocess.DEVNULL
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ),
-                                start_new_session=True, preexec_fn=_die_with_parent)
+                                start_new_session=True, preexec_fn=_die_with_parent(os.getpid()))
         self.procs.append((name, proc, log))
 
     def _log_args(self) -> list[str]:
