@@ -190,3 +190,23 @@ def test_nodes_of_a_killed_trial_die_with_it(tmp_path: Path, domain_id: int) -> 
     proc.kill()                                                   # SIGKILL: no clean-up code runs
     proc.wait(timeout=10)
     assert wait_for(lambda: _nodes_on_domain(domain_id) == [], 15.0), _nodes_on_domain(domain_id)
+
+
+def test_case_c_clamps_the_out_of_limit_pips_and_says_so(tmp_path: Path) -> None:
+    # Case C's planned PIPs (up to ~70 deg) exceed the hand's 65 deg limit: the trial file asks the
+    # hand to clamp them, the report lists them, and the fingers still close on the cylinder.
+    code = main(["--case", "C", "--output", str(tmp_path), "--quiet", "--no-plots"])
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert code == 0, report.get("message")
+    clamped = report["hand"]["clamped_joints"]
+    assert "index_pip" in clamped and all(j.endswith(("_pip", "_dip")) for j in clamped)
+    assert any("clamped" in w and "index_pip" in w for w in report["warnings"])
+    assert set(report["hand"]["stopped_on_contact"]) == {"index", "middle", "ring", "little"}
+    # The same trial without clamping is refused by the hand, naming the joint and its limit.
+    trial = yaml.safe_load(case_path("C").read_text())
+    trial["hand"]["clamp_to_limits"] = False
+    path = tmp_path / "c_strict.yaml"
+    path.write_text(yaml.safe_dump(trial))
+    assert main(["--trial", str(path), "--output", str(tmp_path / "strict"), "--quiet", "--no-plots"]) == 1
+    strict = json.loads((tmp_path / "strict" / "report.json").read_text())
+    assert strict["failed_phase"] == "grasp" and "index_pip" in strict["message"] and "limit" in strict["message"]

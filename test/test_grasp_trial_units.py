@@ -41,6 +41,7 @@ def test_little_finger_case_and_unknown_case() -> None:
     ({"object": {"position": [0, 0, 0], "radius": 0.02}, "planner": {"fingers": ["pinky"]}}, "unknown finger"),
     ({"object": {"position": [0, 0, 0], "radius": 0.02}, "arm": {"reach_duration": 0}}, "reach_duration"),
     ({"object": {"position": [float("nan"), 0, 0], "radius": 0.02}}, "finite"),
+    ({"object": {"position": [0, 0, 0], "radius": 0.02}, "hand": {"clamp_to_limits": "yes"}}, "clamp_to_limits"),
 ])
 def test_bad_trial_files_name_the_field(tmp_path: Path, patch: dict, match: str) -> None:
     import yaml

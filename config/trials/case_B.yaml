@@ -16,3 +16,7 @@ arm:
   settle_time: 1.0                  # s
 hand:
   grasp_duration: 1.2               # s, cubic joint trajectories
+  # Planned angles past the hand's joint limits (the planner reports them, never clips; for
+  # case C the PIPs want up to 70 deg against a 65 deg limit): true = the hand clamps those
+  # targets to its limits and the report lists them; false = the grasp goal is refused.
+  clamp_to_limits: true

@@ -16,6 +16,10 @@ arm:
   settle_time: 1.0                  # s
 hand:
   grasp_duration: 1.2               # s, cubic joint trajectories
+  # Planned angles past the hand's joint limits (the planner reports them, never clips; for
+  # case C the PIPs want up to 70 deg against a 65 deg limit): true = the hand clamps those
+  # targets to its limits and the report lists them; false = the grasp goal is refused.
+  clamp_to_limits: true
 paper_reference:                    # Table I of the paper, degrees, index middle ring little (effective angles)
   mcp_deg: [66.7, 81.2, 73.4, 47.2]
   pip_deg: [63.4, 49.9, 58.1, 69.8]

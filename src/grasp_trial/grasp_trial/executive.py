@@ -292,7 +292,7 @@ class TrialExecutive(Node):
         reach_handle = await self._goal(self.reach_client, reach_goal, "reach", reach_fb)
         self.event("reach_goal", start_ns=start_ns, start_s=start_ns / NS, duration_s=tr.reach_duration, settle_s=tr.settle_time,
                    target=cmc.tolist(), start_cmc=(start_cmc_now if start_cmc_now is not None else start_cmc).tolist())
-        grasp_goal = Grasp.Goal(duration=tr.grasp_duration)
+        grasp_goal = Grasp.Goal(duration=tr.grasp_duration, clamp_to_limits=tr.clamp_to_limits)
         grasp_goal.target.name = list(plan["joints"].keys())
         grasp_goal.target.position = [float(v) for v in plan["joints"].values()]
         grasp_handle = None

@@ -216,6 +216,7 @@ def build_report(data: TrialData, arm: ArmModel, command_gap_warning: float = 0.
     if grasp:
         report["hand"] = {"success": grasp.get("success"), "message": grasp.get("message", ""),
                           "stopped_on_contact": sorted(stopped, key=FINGER_ORDER.index),
+                          "clamped_joints": list(grasp.get("clamped_joints", [])),
                           "final_error_deg": {n: _deg(e) for n, e in zip(grasp.get("joint_names", []),
                                                                           grasp.get("final_error", []), strict=False)}}
     contact_summary: dict[str, Any] = {}
@@ -246,6 +247,10 @@ def build_report(data: TrialData, arm: ArmModel, command_gap_warning: float = 0.
         report["hand_tracking_max_error_deg"] = {
             f"{f}_{j}": _deg(float(np.max(np.abs(tracking["error"][:, names.index(f"{f}_{j}")]))))
             for f in FINGER_ORDER for j in ("mcp", "pip")}
+    clamped = list(grasp.get("clamped_joints", [])) if grasp else []
+    if clamped:
+        report["warnings"].append(f"the hand clamped {len(clamped)} planned joint target(s) to their limits "
+                                  f"(hand.clamp_to_limits): {', '.join(clamped)}")
     if data.command_times and "reach_goal" in ev:
         start_t, end_t = float(ev["reach_goal"].get("start_s", 0.0)), trial_end(data)
         control = {name: command_gaps(times, start_t, end_t) for name, times in data.command_times.items()}

@@ -29,6 +29,7 @@ class TrialConfig:
     reach_duration: float = 2.0
     settle_time: float = 1.0
     grasp_duration: float = 1.2
+    clamp_to_limits: bool = False
     paper_reference: dict[str, list[float]] = field(default_factory=dict)
     source: str = ""
 
@@ -109,6 +110,9 @@ def load_trial(path: str | os.PathLike[str]) -> TrialConfig:
     alpha_mode = str(planner.get("alpha_mode", "") or "")
     if alpha_mode not in ("", "fixed", "free"):
         raise ConfigError(f"{where}: planner.alpha_mode must be fixed or free, got {alpha_mode!r}")
+    clamp = hand.get("clamp_to_limits", False)
+    if not isinstance(clamp, bool):
+        raise ConfigError(f"{where}: hand.clamp_to_limits must be true or false, got {clamp!r}")
     ref = d.get("paper_reference") or {}
     return TrialConfig(
         name=str(d.get("name", p.stem)),
@@ -123,6 +127,7 @@ def load_trial(path: str | os.PathLike[str]) -> TrialConfig:
         reach_duration=_positive(arm.get("reach_duration", 2.0), f"{where}: arm.reach_duration"),
         settle_time=_positive(arm.get("settle_time", 1.0), f"{where}: arm.settle_time", allow_zero=True),
         grasp_duration=_positive(hand.get("grasp_duration", 1.2), f"{where}: hand.grasp_duration"),
+        clamp_to_limits=clamp,
         paper_reference={k: [float(v) for v in vals] for k, vals in ref.items()},
         source=str(p),
     )
