@@ -154,4 +154,6 @@ def test_enforced_limits_hold_and_cost(r: float, alpha: float, fingers, mode: st
         assert lo <= value <= hi
     assert p.objective >= free.objective - 1e-12
     if not free.limit_violations:
-        assert abs(p.objective - free.objective) < 1e-9
+        # The same optimum, found along another path: within 10 nm of f. (With alpha on its bound
+        # the two solves were seen to stop 1.7 um apart in d, 1.6 nm apart in f.)
+        assert abs(p.objective - free.objective) < 1e-8

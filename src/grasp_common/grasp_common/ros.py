@@ -109,7 +109,7 @@ def _print_help(prog: str, description: str, params_file: str | os.PathLike[str]
     if description:
         print(f"\n{description}")
     print(f"\n  --executor KIND   rclpy executor: {', '.join(EXECUTORS)} (default: ${EXECUTOR_ENV}, else "
-          f"{DEFAULT_EXECUTOR}, the fastest)")
+          f"{DEFAULT_EXECUTOR}; events is the fastest, see the README)")
     if params_file is not None:
         path = resolve(params_file)
         print(f"\nparameters (defaults from {path}):")
@@ -135,7 +135,7 @@ EXECUTORS = ("events", "single", "multi")
 """Executor names of :func:`make_executor` (and of the nodes' ``--executor`` flag)."""
 EXECUTOR_ENV = "GRASP_EXECUTOR"
 """Environment variable with the default ``--executor`` of every node entry point."""
-DEFAULT_EXECUTOR = "events"
+DEFAULT_EXECUTOR = "single"
 
 
 def make_executor(kind: str, context: Context) -> Any:
@@ -169,7 +169,8 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None, *,
     """Run one node until SIGINT/SIGTERM, then shut down cleanly; return a process exit code.
 
     The command line is ``NAME [-h] [--executor events|single|multi] [--ros-args ...]``; the
-    executor defaults to ``$GRASP_EXECUTOR``, else ``events``.
+    executor defaults to ``$GRASP_EXECUTOR``, else ``single`` (the EventsExecutor is faster but,
+    across processes, rarely lost an action goal's response in our tests; see the README).
 
     Parameters
     ----------
