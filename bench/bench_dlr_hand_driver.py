@@ -220,6 +220,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="a short window (about 6 s instead of 20 s)")
     ap.add_argument("--seconds", type=float, default=None, help="measurement window (s)")
     ap.add_argument("--domain", type=int, default=None, help="ROS domain id (default: a free one)")
+    ap.add_argument("--executors", default="single,events",
+                    help="comma-separated node executors to compare in this run (default: single,events)")
     args = ap.parse_args(argv)
     seconds = args.seconds if args.seconds is not None else (6.0 if args.quick else 20.0)
     domain = reserve_domain(args.domain)
@@ -228,31 +230,36 @@ def main(argv: list[str] | None = None) -> int:
     env.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="grasp-roslog-"))
     os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOG_DIR")})
     os.environ.pop("ROS_STATIC_PEERS", None)
-    load = os.getloadavg()[0]
-    logs = Path(tempfile.mkdtemp(prefix="bench-hand-"))
-    backend = start(["sim_backend_node", "--ros-args", "-p", "clock_mode:=realtime", "-p", "object.present:=false",
-                     "-p", "hand_state_rate:=500"], env, logs / "backend.log")
-    driver = start(["dlr_hand_driver_node", "--ros-args", "-p", "trigger:=timer", "-p", "control_rate:=500.0"],
-                   env, logs / "driver.log")
-    try:
-        fig = measure(seconds, driver.pid, backend.pid)
-    except Exception as exc:   # report, with the processes' logs
-        print(f"benchmark failed: {exc}", file=sys.stderr)
-        for name in ("backend", "driver"):
-            print(f"--- {name} log (tail) ---\n{(logs / f'{name}.log').read_text(errors='replace')[-3000:]}",
-                  file=sys.stderr)
-        return 1
-    finally:
-        stop_process(driver)
-        stop_process(backend)
-    if os.environ.get("BENCH_SHOW_LOGS"):
-        print((logs / "driver.log").read_text(errors="replace")[-6000:], file=sys.stderr)
-    print(f"## DLR-HIT-Hand II driver control loop (real time, backend in another process, domain {domain})\n")
-    print(f"({os.cpu_count()}-core machine, load average {load:.2f} before the run; figures are only meaningful "
-          "on a machine that is otherwise idle)\n")
-    print(table(fig))
-    return 0
-
+    code = 0
+    for executor in args.executors.split(","):
+        env["GRASP_EXECUTOR"] = executor      # both nodes' executor (grasp_common.ros.run_node)
+        load = os.getloadavg()[0]
+        logs = Path(tempfile.mkdtemp(prefix="bench-hand-"))
+        backend = start(["sim_backend_node", "--ros-args", "-p", "clock_mode:=realtime", "-p", "object.present:=false",
+                         "-p", "hand_state_rate:=500"], env, logs / "backend.log")
+        driver = start(["dlr_hand_driver_node", "--ros-args", "-p", "trigger:=timer", "-p", "control_rate:=500.0"],
+                       env, logs / "driver.log")
+        try:
+            fig = measure(seconds, driver.pid, backend.pid)
+        except Exception as exc:   # report, with the processes' logs
+            print(f"benchmark failed ({executor}): {exc}", file=sys.stderr)
+            for name in ("backend", "driver"):
+                print(f"--- {name} log (tail) ---\n{(logs / f'{name}.log').read_text(errors='replace')[-3000:]}",
+                      file=sys.stderr)
+            code = 1
+            continue
+        finally:
+            stop_process(driver)
+            stop_process(backend)
+        if os.environ.get("BENCH_SHOW_LOGS"):
+            print((logs / "driver.log").read_text(errors="replace")[-6000:], file=sys.stderr)
+        print(f"## DLR-HIT-Hand II driver control loop (real time, backend in another process, nodes on the "
+              f"{executor} executor, domain {domain})\n")
+        print(f"({os.cpu_count()}-core machine, load average {load:.2f} before the run; figures are only meaningful "
+              "on a machine that is otherwise idle)\n")
+        print(table(fig))
+        print()
+    return code
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -258,6 +258,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="driver mode(s): timer (wall clock, as on the hardware), timer_sim (timer on /clock), "
                          "state (one cycle per state); default: timer with --quick, else all")
     ap.add_argument("--domain", type=int, default=None, help="ROS domain id (default: a free one)")
+    ap.add_argument("--executors", default="single,events",
+                    help="comma-separated node executors to compare in this run (default: single,events)")
     args = ap.parse_args(argv)
     seconds = args.seconds if args.seconds is not None else (5.0 if args.quick else 20.0)
     mode = args.mode or ("timer" if args.quick else "all")
@@ -270,7 +272,9 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.pop("ROS_STATIC_PEERS", None)
     logs = Path(tempfile.mkdtemp(prefix="bench-manus-"))
     code = 0
-    for trig in triggers:
+    runs = [(e, t) for e in args.executors.split(",") for t in triggers]
+    for executor, trig in runs:
+        env["GRASP_EXECUTOR"] = executor      # both nodes' executor (grasp_common.ros.run_node)
         load = os.getloadavg()[0]
         base = baseline(min(seconds, 5.0))
         fig = run_once(trig, seconds, env, logs)
@@ -279,7 +283,7 @@ def main(argv: list[str] | None = None) -> int:
             continue
         trigger, sim_time = MODES[trig]
         print(f"## manus driver control loop: real time, backend in another process, trigger {trigger}, "
-              f"use_sim_time {str(sim_time).lower()}\n")
+              f"use_sim_time {str(sim_time).lower()}, nodes on the {executor} executor\n")
         print(f"(domain {domain}; 2-core machine, load average {load:.2f} before the run)\n")
         print(table(fig, base))
         print()
