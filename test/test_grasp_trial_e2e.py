@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 import pytest
 import yaml
+from grasp_common.processes import nodes_on_domain
 from grasp_trial.cli import main, write_report
 from grasp_trial.trial_config import case_path, load_trial
 from support.waiting import wait_for
@@ -155,23 +156,6 @@ def test_processes_mode_gives_the_same_report(case_a: tuple[int, Path, dict[str,
     assert _strip_run(report) == _strip_run(case_a[2])
 
 
-def _nodes_on_domain(domain: int) -> list[str]:
-    """Command lines of the suite's node processes running on ROS domain ``domain``."""
-    found = []
-    for proc in Path("/proc").iterdir():
-        if not proc.name.isdigit():
-            continue
-        try:
-            argv = (proc / "cmdline").read_bytes().split(b"\0")
-            env = (proc / "environ").read_bytes().split(b"\0")
-        except OSError:
-            continue
-        script = Path(argv[1].decode(errors="replace")).name if len(argv) > 1 else ""   # python SCRIPT ...
-        if script.endswith("_node") and f"ROS_DOMAIN_ID={domain}".encode() in env:
-            found.append(b" ".join(argv).decode(errors="replace"))
-    return found
-
-
 def test_a_failing_trial_with_processes_stops_every_node(tmp_path: Path, domain_id: int) -> None:
     path = _far_trial(tmp_path)
     res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "--trial", str(path), "--processes",
@@ -179,17 +163,17 @@ def test_a_failing_trial_with_processes_stops_every_node(tmp_path: Path, domain_
                          timeout=180)
     assert res.returncode == 1, res.stdout + res.stderr          # a failure, not a crash
     assert "FAILED in phase 'plan'" in res.stderr
-    assert _nodes_on_domain(domain_id) == []
+    assert nodes_on_domain(domain_id) == []
 
 
 def test_nodes_of_a_killed_trial_die_with_it(tmp_path: Path, domain_id: int) -> None:
     proc = subprocess.Popen([str(Path(sys.executable).parent / "reach-and-grasp"), "--processes", "--output",
                              str(tmp_path), "--no-plots", "--quiet"], stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
-    assert wait_for(lambda: len(_nodes_on_domain(domain_id)) == 4, 60.0)
+    assert wait_for(lambda: len(nodes_on_domain(domain_id)) == 4, 60.0)
     proc.kill()                                                   # SIGKILL: no clean-up code runs
     proc.wait(timeout=10)
-    assert wait_for(lambda: _nodes_on_domain(domain_id) == [], 15.0), _nodes_on_domain(domain_id)
+    assert wait_for(lambda: nodes_on_domain(domain_id) == [], 15.0), nodes_on_domain(domain_id)
 
 
 def test_case_c_clamps_the_out_of_limit_pips_and_says_so(tmp_path: Path) -> None:

@@ -8,9 +8,12 @@ from __future__ import annotations
 
 import fcntl
 import os
+import sys
 import tempfile
 from pathlib import Path
 from typing import IO
+
+from grasp_common.processes import nodes_on_domain
 
 LOCK_DIR = Path(tempfile.gettempdir()) / "grasp-ros-domains"
 DOMAIN_RANGE = range(1, 102)  # ROS 2's recommended range; 0 is left to users' defaults
@@ -21,7 +24,9 @@ def reserve_domain(preferred: int | None = None) -> int:
     """Reserve a free ROS domain id for this process, held (by a lock file) until it exits.
 
     Concurrent test sessions, xdist workers and benchmarks on one machine each get their own
-    domain, so that none answers another's requests. ``preferred``: that id or an error.
+    domain, so that none answers another's requests. A domain on which some of the suite's nodes
+    still run (orphans of a session that died: they hold no lock) is skipped, with a warning.
+    ``preferred``: that id or an error.
     """
     LOCK_DIR.mkdir(parents=True, exist_ok=True)
     ids = list(DOMAIN_RANGE)
@@ -32,6 +37,12 @@ def reserve_domain(preferred: int | None = None) -> int:
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
+            fh.close()
+            continue
+        busy = nodes_on_domain(dom)
+        if busy:
+            print(f"grasp_common.isolation: ROS domain {dom} skipped: {len(busy)} node process(es) of the suite "
+                  f"run on it without a lock (orphans?): {busy[0][:120]}", file=sys.stderr)
             fh.close()
             continue
         _held.append(fh)
