@@ -24,7 +24,7 @@ from pathlib import Path
 def _run(args: list[str], out: Path) -> tuple[dict, float]:
     t0 = time.monotonic()
     res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "--case", "A", "--quiet",
-                          "--no-plots", "--output", str(out), *args], capture_output=True, text=True, timeout=600)
+                          "--no-plots", "--isolated", "--output", str(out), *args], capture_output=True, text=True, timeout=600)
     total = time.monotonic() - t0
     if res.returncode != 0:
         raise RuntimeError(f"trial {args} failed: {res.stderr[-2000:]}")

@@ -20,7 +20,7 @@ from typing import Any
 
 import pytest
 from grasp_common.isolation import isolate
-from support.processes import NodeProcess
+from support.processes import NodeProcess, ros_environment
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN_ID = isolate()
@@ -36,11 +36,7 @@ def domain_id() -> int:
 @pytest.fixture
 def ros_env() -> dict[str, str]:
     """Environment for subprocesses: loopback discovery, this process's domain, log folder."""
-    env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(DOMAIN_ID)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env["PYTHONUNBUFFERED"] = "1"
-    return env
+    return ros_environment()
 
 
 @pytest.fixture

@@ -162,3 +162,14 @@ def test_module_is_pure():
     code = "import sys, grasp_common.arm_model; print('rclpy' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
+
+
+def test_cmc_margin_is_negative_exactly_when_cmc_problem_has_one() -> None:
+    arm = load_arm()
+    rng = np.random.default_rng(3)
+    pts = np.column_stack([rng.uniform(-0.4, 0.4, 400), rng.uniform(-0.4, 0.4, 400),
+                           arm.cmc_height + rng.uniform(-3, 3, 400) * arm.height_tolerance])
+    for c in pts:
+        assert (arm.cmc_margin(c) < 0.0) == (arm.cmc_problem(c) is not None)
+    inside = arm.ee_to_cmc(np.array([0.0, 0.0]))
+    assert arm.cmc_margin(inside) == pytest.approx(0.2)      # the workspace centre: 0.2 m from each edge

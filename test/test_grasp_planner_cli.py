@@ -194,7 +194,8 @@ def test_concurrent_clients_each_get_their_own_answer(node: PlannerProcess, cont
 def test_node_help_and_bad_parameters(tmp_path: Path) -> None:
     import subprocess
 
-    from support.planner_ros import BIN, ros_environment
+    from support.planner_ros import BIN
+    from support.processes import ros_environment
 
     out = subprocess.run([str(BIN / "grasp_planner_node"), "--help"], capture_output=True, text=True, timeout=60,
                          env=ros_environment())

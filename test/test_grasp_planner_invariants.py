@@ -157,3 +157,20 @@ def test_enforced_limits_hold_and_cost(r: float, alpha: float, fingers, mode: st
         # The same optimum, found along another path: within 10 nm of f. (With alpha on its bound
         # the two solves were seen to stop 1.7 um apart in d, 1.6 nm apart in f.)
         assert abs(p.objective - free.objective) < 1e-8
+
+
+@settings(max_examples=60, deadline=None)
+@given(r=radii, alpha=st.floats(-0.35, 0.35), d=st.floats(0.06, 0.16))
+def test_the_scalar_wrap_equals_the_vectorized_one(r: float, alpha: float, d: float) -> None:
+    # wrap_point (single plans, Python floats) is a twin of wrap (batches, numpy): the same steps.
+    from grasp_planner.wrapping import chain_params, wrap, wrap_point
+
+    p = chain_params(HAND)
+    w, s = wrap(p, d, alpha, r), wrap_point(p, d, alpha, r)
+    assert bool(w.feasible) == s.feasible
+    np.testing.assert_allclose(s.mcp, w.mcp, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(s.pip, w.pip, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(s.tip_clearance, w.tip_clearance, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.array(s.D), w.D, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.array(s.points), w.points, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(s.dip_geometric, w.dip_geometric, rtol=0, atol=1e-12, equal_nan=True)

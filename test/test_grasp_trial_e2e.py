@@ -146,6 +146,7 @@ def test_bad_arguments_exit_2(tmp_path: Path) -> None:
     assert main(["report", str(tmp_path / "missing.mcap")]) == 2
 
 
+@pytest.mark.xdist_group("wall_clock")  # one process per node: the heaviest tests
 def test_processes_mode_gives_the_same_report(case_a: tuple[int, Path, dict[str, Any]], tmp_path: Path) -> None:
     res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "--case", "A", "--processes",
                           "--output", str(tmp_path), "--no-plots", "--quiet"], capture_output=True, text=True,
@@ -156,6 +157,7 @@ def test_processes_mode_gives_the_same_report(case_a: tuple[int, Path, dict[str,
     assert _strip_run(report) == _strip_run(case_a[2])
 
 
+@pytest.mark.xdist_group("wall_clock")  # one process per node: the heaviest tests
 def test_a_failing_trial_with_processes_stops_every_node(tmp_path: Path, domain_id: int) -> None:
     path = _far_trial(tmp_path)
     res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "--trial", str(path), "--processes",
@@ -166,6 +168,7 @@ def test_a_failing_trial_with_processes_stops_every_node(tmp_path: Path, domain_
     assert nodes_on_domain(domain_id) == []
 
 
+@pytest.mark.xdist_group("wall_clock")  # one process per node: the heaviest tests
 def test_nodes_of_a_killed_trial_die_with_it(tmp_path: Path, domain_id: int) -> None:
     proc = subprocess.Popen([str(Path(sys.executable).parent / "reach-and-grasp"), "--processes", "--output",
                              str(tmp_path), "--no-plots", "--quiet"], stdout=subprocess.DEVNULL,

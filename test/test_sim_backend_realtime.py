@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
+import pytest
 from grasp_common.ros import STATE_QOS, stamp_to_ns
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -15,6 +16,10 @@ from support.waiting import wait_for
 
 MS = 1_000_000
 
+
+# Wall-clock tests share one xdist worker with the heaviest tests (pyproject: --dist loadgroup), so
+# that they do not run while those load both cores.
+pytestmark = pytest.mark.xdist_group("wall_clock")
 
 def test_realtime_sim_time_keeps_within_one_percent_of_wall_time_over_two_seconds(ros_context: Any,
                                                                                   spin: Any) -> None:

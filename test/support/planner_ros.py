@@ -8,14 +8,13 @@
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
-from support.processes import NodeProcess
+from support.processes import NodeProcess, ros_environment
 
 SERVICE = "/grasp_planner/plan_grasp"
 MARKERS = "/grasp_planner/plan_markers"
@@ -62,15 +61,6 @@ class PlanClient:
     def close(self) -> None:
         self.executor.shutdown(timeout_sec=2.0)
         self.node.destroy_node()
-
-
-def ros_environment() -> dict[str, str]:
-    """This process's ROS environment (domain, loopback discovery, log folder), for subprocesses."""
-    env = dict(os.environ)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env["PYTHONUNBUFFERED"] = "1"
-    assert "ROS_DOMAIN_ID" in env, "conftest.py sets ROS_DOMAIN_ID"
-    return env
 
 
 def run_cli(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess[str]:

@@ -2,12 +2,23 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 from pathlib import Path
 
 from grasp_common.processes import stop_process
 
 ROOT = Path(__file__).resolve().parents[2]
+
+
+def ros_environment() -> dict[str, str]:
+    """Environment for node subprocesses: this test process's ROS domain (conftest sets it in
+    ``os.environ``), loopback discovery, its log folder, unbuffered output."""
+    env = dict(os.environ)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["PYTHONUNBUFFERED"] = "1"
+    assert "ROS_DOMAIN_ID" in env, "conftest.py sets ROS_DOMAIN_ID"
+    return env
 
 
 class NodeProcess:

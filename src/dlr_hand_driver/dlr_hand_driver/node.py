@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from grasp_common.hand_model import load_hand
-from grasp_common.ros import COMMAND_QOS, STATE_QOS, declare_from_yaml, finish_goal, ns_to_stamp, stamp_to_ns
+from grasp_common.ros import COMMAND_QOS, STATE_QOS, DeferredGoals, declare_from_yaml, ns_to_stamp, stamp_to_ns
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
@@ -98,7 +98,7 @@ class DlrHandDriverNode(Node):
         self._latest: _Latest | None = None
         self._fresh = Freshness(self._state_timeout_ns)
         self._goals: dict[Any, _ActionGoal] = {}
-        self._results: dict[bytes, tuple[str, Grasp.Result]] = {}  # finished goals (status, result), for _finish
+        self._deferred = DeferredGoals()
         self._traj_count = 0
         self._saturated_cycles = 0
         self._cycles = 0
@@ -124,9 +124,8 @@ class DlrHandDriverNode(Node):
         if diag_rate > 0:
             self.create_timer(1.0 / diag_rate, self._publish_diagnostics, clock=steady,
                               callback_group=MutuallyExclusiveCallbackGroup())
-        # A goal runs in the control cycles; its execute callback runs once, when its outcome is
-        # known (see _on_accepted): no coroutine waits meanwhile (rclpy's Future busy-yields).
-        self._action = ActionServer(self, Grasp, "~/grasp", execute_callback=self._finish,
+        # A goal runs in the control cycles; its execute callback runs once its outcome is known.
+        self._action = ActionServer(self, Grasp, "~/grasp", execute_callback=self._deferred.finish,
                                     goal_callback=self._on_goal, handle_accepted_callback=self._on_accepted,
                                     cancel_callback=self._on_cancel, callback_group=ReentrantCallbackGroup())
         self.get_logger().info(
@@ -244,7 +243,7 @@ class DlrHandDriverNode(Node):
         entry = self._goals.pop(outcome.token, None)
         if entry is not None:
             self._log_outcome("grasp goal", outcome)
-            self._conclude(entry.handle, outcome.status, self._result(outcome))
+            self._deferred.conclude(entry.handle, outcome.status, self._result(outcome))
             return
         self._log_outcome("joint trajectory", outcome)
 
@@ -286,18 +285,7 @@ class DlrHandDriverNode(Node):
                 refused = ""
         if refused:
             self.get_logger().warning(f"grasp goal refused: {refused}", throttle_duration_sec=0.5)
-            self._conclude(goal_handle, "aborted", Grasp.Result(success=False, message=f"refused: {refused}"))
-
-    def _conclude(self, goal_handle: ServerGoalHandle, status: str, result: Grasp.Result) -> None:
-        """A goal's end: keep its result and let its execute callback run."""
-        self._results[bytes(goal_handle.goal_id.uuid)] = (status, result)
-        goal_handle.execute()
-
-    def _finish(self, goal_handle: ServerGoalHandle) -> Grasp.Result:
-        """Execute callback: the goal's terminal state and result (it has them when this runs)."""
-        status, result = self._results.pop(bytes(goal_handle.goal_id.uuid))
-        finish_goal(goal_handle, status)
-        return result
+            self._deferred.conclude(goal_handle, "aborted", Grasp.Result(success=False, message=f"refused: {refused}"))
 
     @staticmethod
     def _result(o: Outcome) -> Grasp.Result:
@@ -406,7 +394,7 @@ class DlrHandDriverNode(Node):
             self._goals.pop(token, None)
             if outcome is not None:
                 try:  # answered if an executor still spins this node
-                    self._conclude(entry.handle, outcome.status, self._result(outcome))
+                    self._deferred.conclude(entry.handle, outcome.status, self._result(outcome))
                 except Exception:  # noqa: S110 - best effort at shutdown
                     pass
         super().destroy_node()

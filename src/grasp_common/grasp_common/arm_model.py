@@ -325,6 +325,17 @@ class ArmModel:
         ca = np.asarray(cmc, dtype=float)
         return ca[..., :2] - np.asarray(self.flange_offset)
 
+    def cmc_margin(self, cmc: ArrayLike) -> float:
+        """Signed reach margin of a CMC point (x, y, z), m: < 0 exactly when :meth:`cmc_problem`
+        has a problem. The end effector's :meth:`workspace_margin` when the height is within
+        ``height_tolerance`` of ``cmc_height``; otherwise the smaller of that and the (negative)
+        height slack ``height_tolerance - |z - cmc_height|``. NaN for non-finite input.
+        """
+        c = np.asarray(cmc, dtype=float).reshape(3)
+        ws = float(self.workspace_margin(self.cmc_to_ee(c)))
+        hz = self.height_tolerance - abs(float(c[2]) - self.cmc_height)
+        return ws if hz >= 0.0 else min(ws, hz)
+
     def cmc_problem(self, cmc: ArrayLike) -> str | None:
         """Why a CMC point (x, y, z) cannot be reached, or None when it can.
 

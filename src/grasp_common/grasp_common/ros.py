@@ -120,15 +120,35 @@ def _print_help(prog: str, description: str, params_file: str | os.PathLike[str]
             print(f"  (cannot read: {exc})")
 
 
-def finish_goal(handle: Any, status: str) -> None:
-    """Put an action goal in its terminal state: ``succeeded``, ``canceled`` (when a cancel was
-    requested; otherwise aborted) or anything else = aborted."""
-    if status == "succeeded":
-        handle.succeed()
-    elif status == "canceled" and handle.is_cancel_requested:
-        handle.canceled()
-    else:
-        handle.abort()
+class DeferredGoals:
+    """Action goals that run outside their execute callback (in a driver's control cycles).
+
+    The action server's ``handle_accepted_callback`` starts a goal; when its outcome is known,
+    :meth:`conclude` stores the result and calls ``handle.execute()``; :meth:`finish`, the server's
+    ``execute_callback``, then runs once: it sets the terminal state and returns the result. No
+    coroutine waits meanwhile (an rclpy coroutine awaiting a ``Future`` busy-yields, which on the
+    EventsExecutor kept a driver at a full core). The goal shows ACCEPTED while it runs.
+    """
+
+    def __init__(self) -> None:
+        self._results: dict[bytes, tuple[str, Any]] = {}
+
+    def conclude(self, handle: Any, status: str, result: Any) -> None:
+        """A goal's end: ``status`` ``succeeded``, ``canceled`` (honoured when a cancel was
+        requested, else aborted) or anything else = aborted; ``result`` its Result message."""
+        self._results[bytes(handle.goal_id.uuid)] = (status, result)
+        handle.execute()
+
+    def finish(self, handle: Any) -> Any:
+        """Execute callback: put the goal in its terminal state and return its result."""
+        status, result = self._results.pop(bytes(handle.goal_id.uuid))
+        if status == "succeeded":
+            handle.succeed()
+        elif status == "canceled" and handle.is_cancel_requested:
+            handle.canceled()
+        else:
+            handle.abort()
+        return result
 
 
 EXECUTORS = ("events", "single", "multi")

@@ -211,20 +211,12 @@ def quaternion_from_axis(axis: ArrayLike) -> Array:
 
 
 def reach_of(arm: ArmModel, cmc: ArrayLike) -> Reach:
-    """Whether the arm can place the CMC at ``cmc`` (x, y, z in its world frame).
-
-    The margin is the end effector's workspace margin (:meth:`ArmModel.workspace_margin` of
-    :meth:`ArmModel.cmc_to_ee`) when the CMC height is within the planar arm's tolerance of its
-    fixed height; otherwise the smaller of that and the (negative) height slack
-    ``height_tolerance - |z - cmc_height|``. So it is < 0 exactly when the CMC is unreachable.
-    """
-    c = np.asarray(cmc, dtype=float).reshape(3)
-    ws = float(arm.workspace_margin(arm.cmc_to_ee(c)))
-    hz = arm.height_tolerance - abs(float(c[2]) - arm.cmc_height)
-    margin = ws if hz >= 0.0 else min(ws, hz)
-    if margin >= 0.0:  # the arm model's criterion (ArmModel.cmc_problem), without building its message
+    """Whether the arm can place the CMC at ``cmc`` (x, y, z in its world frame), with the margin
+    of :meth:`ArmModel.cmc_margin` and, when out of reach, :meth:`ArmModel.cmc_problem`'s reason."""
+    margin = arm.cmc_margin(cmc)
+    if margin >= 0.0:
         return Reach(reachable=True, margin=margin, problem=None)
-    return Reach(reachable=False, margin=margin, problem=arm.cmc_problem(c) or "out of the arm's reach")
+    return Reach(reachable=False, margin=margin, problem=arm.cmc_problem(cmc) or "out of the arm's reach")
 
 
 def _header(stamp: Time, frame_id: str) -> Header:

@@ -143,12 +143,14 @@ def arm_tracking(data: TrialData, arm: ArmModel) -> dict[str, Any]:
 
 
 def command_gaps(times: Array, start: float, end: float) -> dict[str, float | int]:
-    """The pauses of a driver's command stream within ``[start, end]`` (s).
+    """The pauses of a driver's command stream within ``[start, end)`` (s).
 
     In lockstep every state is answered, so the gaps equal the control period; in real time a
-    longer gap means the driver (or the machine) did not keep up.
+    longer gap means the driver (or the machine) did not keep up. The end is excluded: a command
+    stamped at the result's instant may be sent after the result and miss the recording when
+    the trial stops (seen with one process per node).
     """
-    t = np.sort(times[(times >= start) & (times <= end)])
+    t = np.sort(times[(times >= start) & (times < end)])
     if t.size < 2:
         return {"commands": int(t.size), "max_gap_ms": math.nan, "median_gap_ms": math.nan}
     gaps = np.diff(t)

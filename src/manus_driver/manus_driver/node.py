@@ -34,8 +34,8 @@ from grasp_common.arm_model import load_arm
 from grasp_common.ros import (
     COMMAND_QOS,
     STATE_QOS,
+    DeferredGoals,
     declare_from_yaml,
-    finish_goal,
     ns_to_stamp,
     run_node,
     stamp_to_ns,
@@ -100,7 +100,7 @@ class ManusDriverNode(Node):
 
         # Goal bookkeeping (the controller holds the goal itself).
         self._goal_handle: ServerGoalHandle | None = None
-        self._results: dict[bytes, tuple[str, Reach.Result]] = {}  # finished goals (status, result), for _finish
+        self._deferred = DeferredGoals()
         self._last_feedback_ns = 0
         self._last_rejection = ""
         self._cycles_at_diag = 0
@@ -111,9 +111,8 @@ class ManusDriverNode(Node):
         self._cmd_pub = self.create_publisher(JointState, str(p["command_topic"]), COMMAND_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, str(p["diagnostics_topic"]), 10)
         self.create_subscription(JointState, str(p["state_topic"]), self._on_state, STATE_QOS)
-        # A goal runs in the control cycles; its execute callback runs once, when its outcome is
-        # known (see _on_accepted): no coroutine waits meanwhile (rclpy's Future busy-yields).
-        self._action = ActionServer(self, Reach, "~/reach", execute_callback=self._finish,
+        # A goal runs in the control cycles; its execute callback runs once its outcome is known.
+        self._action = ActionServer(self, Reach, "~/reach", execute_callback=self._deferred.finish,
                                     goal_callback=lambda _goal: GoalResponse.ACCEPT,
                                     handle_accepted_callback=self._on_accepted,
                                     cancel_callback=self._on_cancel)
@@ -278,26 +277,18 @@ class ManusDriverNode(Node):
         if problem is not None:
             self._last_rejection = problem
             self.get_logger().warn(f"reach goal refused: {problem}")
-            self._results[bytes(handle.goal_id.uuid)] = ("aborted", Reach.Result(
+            self._deferred.conclude(handle, "aborted", Reach.Result(
                 success=False, message=f"refused: {problem}", final_error=math.nan, max_error=math.nan))
-            handle.execute()
             return
         self.get_logger().info(f"reach goal accepted: CMC target ({target[0]:.4f}, {target[1]:.4f}) m")
 
     def _conclude(self, handle: ServerGoalHandle, outcome: Outcome) -> None:
-        """A goal's outcome from the control cycle: keep its result and let its execute callback run."""
-        self._results[bytes(handle.goal_id.uuid)] = (outcome.status, Reach.Result(
+        """A goal's outcome from the control cycle: its result, and its execute callback."""
+        self.get_logger().info(f"reach goal {outcome.status}: {outcome.message}")
+        self._deferred.conclude(handle, outcome.status, Reach.Result(
             success=outcome.success, message=outcome.message, final_error=outcome.final_error,
             max_error=outcome.max_error, start_position=_point(outcome.start_position),
             final_position=_point(outcome.final_position), saturated=outcome.saturated, elapsed=outcome.elapsed))
-        self.get_logger().info(f"reach goal {outcome.status}: {outcome.message}")
-        handle.execute()
-
-    def _finish(self, handle: ServerGoalHandle) -> Reach.Result:
-        """Execute callback: the goal's terminal state and result (it has them when this runs)."""
-        status, result = self._results.pop(bytes(handle.goal_id.uuid))
-        finish_goal(handle, status)
-        return result
 
     # ------------------------------------------------------------------ diagnostics
     def _publish_diagnostics(self) -> None:
