@@ -22,14 +22,17 @@ dlr_hand_driver:
     # Joint-space PD per joint kind: tau = sat(kp (q_d - q) + kd (qd_d - qd), tau_max).
     # The DIP is not driven (coupled 1:1 to the PIP by the mechanism): its command effort is always 0.
     # Chosen against config/sim_backend.yaml's finger dynamics (inertia 5e-4 / 4e-4 kg m^2 for the
-    # MCP / PIP-DIP pair, damping 0.02 N m s, Coulomb friction 0.01 N m): kp = 10 leaves a friction
-    # dead band of 0.01 / 10 rad = 0.06 deg, well inside the 0.5 deg tolerance; natural frequency
-    # sqrt(kp / I) = 140 rad/s, i.e. 0.28 rad per 2 ms cycle; damping ratio (0.02 + kd) / (2 sqrt(kp I))
-    # = 0.7 with kd = 0.08. Limits below the actuators' (1.0 / 1.2 / 0.8 N m).
+    # MCP / PIP-DIP pair, damping 0.02 N m s, Coulomb friction 0.01 N m) and for delay: the loop runs
+    # over DDS, and a state that reaches the PD late costs phase. kp = 3 gives a natural frequency
+    # sqrt(kp / I) = 77 rad/s, damping ratio (0.02 + kd) / (2 sqrt(kp I)) = 0.84 (MCP) / 0.94 (PIP)
+    # with kd = 0.045, and stays stable up to about 13 ms of loop delay at 500 Hz (kp = 10 lost
+    # stability at 6 ms, which a loaded machine reaches across processes). Friction dead band
+    # 0.01 / 3 rad = 0.19 deg, inside the 0.5 deg tolerance; tracking lag on the 1.2 s cubic about
+    # 0.6 deg (case A). Limits below the actuators' (1.0 / 1.2 / 0.8 N m).
     gains:
-      abd: {kp: 10.0, kd: 0.08, tau_max: 0.8}
-      mcp: {kp: 10.0, kd: 0.08, tau_max: 1.0}
-      pip: {kp: 10.0, kd: 0.08, tau_max: 0.7}
+      abd: {kp: 3.0, kd: 0.045, tau_max: 0.8}
+      mcp: {kp: 3.0, kd: 0.045, tau_max: 1.0}
+      pip: {kp: 3.0, kd: 0.045, tau_max: 0.7}
 
     # Goals (grasp_interfaces/action/Grasp on ~/grasp, trajectory_msgs/JointTrajectory on ~/joint_trajectory)
     default_duration: 1.2                 # s, cubic time law q0 + (qf - q0)(3 tau^2 - 2 tau^3)

@@ -20,6 +20,10 @@ sim_backend:
     lockstep_resend_timeout: 0.5      # wall s: republish the same states when a participant has not answered (run time)
     lockstep_startup_resend_period: 0.05  # wall s: until the first answers (sim time 0), republish this often, quietly
     command_timeout: 0.05             # sim s: a command older than this means zero torque (run time)
+    paused: false                     # lockstep (run time): hold sim time; the current states are re-sent every
+                                      # lockstep_startup_resend_period and answered, time does not advance until
+                                      # false. A trial starts paused and resumes once its goals are placed, so its
+                                      # motions start at the same sim time whatever the wall timing. Not in realtime.
 
     # --- topics -------------------------------------------------------------------------------
     topics:

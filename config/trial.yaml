@@ -5,6 +5,7 @@ trial_executive:
     # Where the other nodes are (default node names of the suite)
     planner_service: /grasp_planner/plan_grasp
     set_object_service: /sim_backend/set_object
+    sim_parameters_service: /sim_backend/set_parameters   # lockstep: the trial resumes the paused backend
     reach_action: /manus_driver/reach
     grasp_action: /dlr_hand_driver/grasp
     world_frame: world

@@ -193,9 +193,13 @@ def test_fingers_stopped_by_the_object_are_reported_on_contact(hand: HandStructu
     for f in ("ring", "little"):
         for k in ("abd", "mcp", "pip"):
             assert abs(o.final_error[hand.index(f"{f}_{k}")]) < D(0.5)
-    # after the goal the stalled fingers keep pressing (saturated torque: the grasp force)
+    # after the goal the stalled fingers keep pressing: the PD torque of the remaining error (at rest),
+    # saturated at the joint's limit: the grasp force
     _, after = run(ctrl, plant, t, 10)
-    assert after[-1].effort[hand.index("middle_mcp")] == pytest.approx(ctrl.gains.tau_max[hand.index("middle_mcp")])
+    i = hand.index("middle_mcp")
+    pressing = min(ctrl.gains.kp[i] * D(56.0 - 40.0), ctrl.gains.tau_max[i])
+    assert pressing > 0.5 * ctrl.gains.tau_max[i]
+    assert after[-1].effort[i] == pytest.approx(pressing, rel=1e-6)
 
 
 def test_a_joint_held_short_of_the_tolerance_aborts_after_the_settle_timeout(hand: HandStructure,

@@ -11,6 +11,7 @@ import pytest
 from grasp_common.arm_model import load_arm
 from grasp_common.hand_model import JOINT_NAMES, load_hand
 from grasp_common.ros import COMMAND_QOS, LATCHED_QOS, STATE_QOS, ns_to_stamp, stamp_to_ns
+from rcl_interfaces.srv import SetParameters
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
@@ -108,6 +109,44 @@ def test_lockstep_waits_for_every_participant_and_stamps_states_with_sim_time(ro
     assert list(msg.name) == list(JOINT_NAMES)
     assert len(msg.position) == len(msg.velocity) == len(msg.effort) == 20
     assert list(probe.arm[-1].name) == ["shoulder", "elbow"]
+
+
+def test_paused_lockstep_holds_sim_time_and_resumes(ros_context: Any, spin: Any) -> None:
+    sim = backend(ros_context, paused=True)
+    arm, hand = arm_pd(ros_context), hand_pd(ros_context)
+    probe = Probe(ros_context)
+    spin(sim, arm, hand, probe)
+    # Paused: both participants answer (and keep answering the re-sent states), time stays at 0.
+    assert wait_for(lambda: arm.answers >= 3 and hand.answers >= 3 and len(probe.hand) >= 3, 20.0)
+    assert sim.sim.time_ns == 0 and sim.resends == 0  # quiet: no "no answer" warnings
+    with probe.lock:
+        assert {stamp_to_ns(m.header.stamp) for m in probe.hand} == {0}
+    # through the parameter service, as the trial does (in the backend's executor thread)
+    params = probe.create_client(SetParameters, "/sim_backend/set_parameters")
+    assert params.wait_for_service(timeout_sec=10.0)
+
+    def set_paused(value: bool) -> None:
+        req = SetParameters.Request(parameters=[Parameter("paused", value=value).to_parameter_msg()])
+        assert wait_future(params.call_async(req), 10.0).results[0].successful
+
+    set_paused(False)
+    assert wait_for(lambda: sim.sim.time_ns >= 100 * MS, 20.0)
+    set_paused(True)
+    held = sim.sim.time_ns
+    answers = arm.answers
+    assert wait_for(lambda: arm.answers > answers + 2, 20.0)
+    assert sim.sim.time_ns == held
+
+
+def test_realtime_backend_cannot_be_paused(ros_context: Any) -> None:
+    sim = backend(ros_context, clock_mode="realtime")
+    try:
+        res = sim.set_parameters([Parameter("paused", value=True)])[0]
+        assert not res.successful and "lockstep" in res.reason
+    finally:
+        sim.destroy_node()
+    with pytest.raises(ValueError, match="lockstep"):
+        backend(ros_context, clock_mode="realtime", paused=True)
 
 
 def test_stale_command_goes_to_zero_torque(ros_context: Any, spin: Any) -> None:

@@ -37,7 +37,8 @@ def node_overrides(mode: str) -> dict[str, dict[str, Any]]:
         raise ValueError(f"unknown mode {mode!r}; expected one of {MODES}")
     if mode == "lockstep":
         driver = {"trigger": "state", "use_sim_time": True}
-        return {"sim_backend": {"clock_mode": "lockstep"}, "manus_driver": dict(driver),
+        # paused: the executive resumes the backend once its goals are placed (a run-independent start)
+        return {"sim_backend": {"clock_mode": "lockstep", "paused": True}, "manus_driver": dict(driver),
                 "dlr_hand_driver": dict(driver), "grasp_planner": {}}
     if mode == "realtime":
         driver = {"trigger": "timer", "use_sim_time": True}

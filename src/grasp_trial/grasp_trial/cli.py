@@ -42,8 +42,10 @@ def _parser() -> argparse.ArgumentParser:
     clock.add_argument("--hardware", action="store_true",
                        help="no simulation backend: drive the lab's hardware topics (/manus/*, /dlr_hand/*)")
     p.add_argument("--processes", action="store_true", help="one process per node (plain entry points)")
-    p.add_argument("--executor", choices=("events", "single", "multi"), default=os.environ.get("GRASP_TRIAL_EXECUTOR", "events"),
-                   help="executor of the in-process nodes (default: events, the fastest; see README)")
+    p.add_argument("--executor", choices=("events", "single", "multi"), default=os.environ.get("GRASP_TRIAL_EXECUTOR"),
+                   help="executor of the in-process nodes (default: events, the fastest, when every node is in "
+                        "this process; single with --processes or --hardware, where the executive's actions "
+                        "cross processes; see README)")
     p.add_argument("--output", type=Path, default=None,
                    help="folder for report.json, report.md, plots and trial.mcap (default: results/<time>-<case>)")
     p.add_argument("--isolated", action="store_true",
@@ -107,6 +109,8 @@ def _run(args: argparse.Namespace) -> int:
         isolate()
     arm = load_arm()
     mode = "hardware" if args.hardware else ("realtime" if args.realtime else "lockstep")
+    if args.executor is None:  # across processes the EventsExecutor rarely lost an action goal's response
+        args.executor = "single" if args.processes or args.hardware else "events"
     output = args.output or _default_output(trial)
     output.mkdir(parents=True, exist_ok=True)
     (output / "logs").mkdir(exist_ok=True)
@@ -119,7 +123,7 @@ def _run(args: argparse.Namespace) -> int:
 
     def make_executive(ctx: Any) -> TrialExecutive:
         holder["x"] = TrialExecutive(trial, arm, recorder, simulation=mode != "hardware", run_info=run_info,
-                                     quiet=args.quiet, context=ctx)
+                                     quiet=args.quiet, paused_start=mode == "lockstep", context=ctx)
         return holder["x"]
 
     say = (lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr, flush=True))
@@ -141,7 +145,10 @@ def _run(args: argparse.Namespace) -> int:
                 (f"the grasp action {settings['grasp_action']}", exe.grasp_client.server_is_ready()),
                 (f"the scene service {settings['set_object_service']}",
                  mode == "hardware" or exe.scene_client.service_is_ready()),
-                ("joint states on /manus/joint_states and /dlr_hand/joint_states", exe.have_states())) if not ok]
+                (f"the backend's parameter service {settings['sim_parameters_service']}",
+                 mode != "lockstep" or exe.sim_params_client.service_is_ready()),
+                ("joint states on /manus/joint_states and /dlr_hand/joint_states", exe.have_states()),
+                ("the drivers' first commands (each driver's own joint states)", exe.drivers_commanding())) if not ok]
             dead = bringup.dead_processes()
             if dead:
                 raise TrialFailure("ready", f"node process(es) exited: {', '.join(dead)} (logs in {output / 'logs'})")

@@ -20,9 +20,11 @@ import numpy as np
 from grasp_common.arm_model import ArmModel
 from grasp_common.ros import declare_from_yaml, ns_to_stamp
 from grasp_planner.conversions import make_request, quaternion_from_axis, response_to_dict
+from rcl_interfaces.srv import SetParameters
 from rclpy.action import ActionClient
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -33,6 +35,8 @@ from grasp_trial.recording import Recorder, message_class
 from grasp_trial.trial_config import TrialConfig
 
 NS = 1_000_000_000
+COMMAND_TOPICS = ("/manus/joint_commands", "/dlr_hand/joint_commands")
+"""The drivers' command topics of the hardware contract (README, "Hardware topics")."""
 # Types whose serialized form starts with a builtin_interfaces/Time (a header stamp, or the clock).
 _STAMPED_TYPES = {"rosgraph_msgs/msg/Clock", "sensor_msgs/msg/JointState", "grasp_interfaces/msg/ContactArray",
                   "diagnostic_msgs/msg/DiagnosticArray"}
@@ -91,17 +95,21 @@ class TrialExecutive(Node):
         True with the simulation backend: the scene is set and start times are scheduled in sim time.
     run_info : dict
         Describes the run (mode, executor, ...) in the report.
+    paused_start : bool
+        The backend starts paused (lockstep): scene, plan and goals are placed at a sim time no
+        wall-clock timing changes, then the executive resumes it (so runs are bit-identical).
     """
 
     def __init__(self, trial: TrialConfig, arm: ArmModel, recorder: Recorder | None = None, *,
                  simulation: bool = True, run_info: dict[str, Any] | None = None, quiet: bool = False,
-                 **kwargs: Any) -> None:
+                 paused_start: bool = False, **kwargs: Any) -> None:
         super().__init__("trial_executive", **kwargs)
         self.p = declare_from_yaml(self, "trial.yaml", node_name="trial_executive")
         self.trial = trial
         self.arm = arm
         self.recorder = recorder
         self.simulation = simulation
+        self.paused = paused_start
         self.quiet = quiet
         self.run_info = run_info or {}
         self.phase = PhaseState()
@@ -113,6 +121,8 @@ class TrialExecutive(Node):
         group = ReentrantCallbackGroup()
         self.plan_client = self.create_client(PlanGrasp, self.p["planner_service"], callback_group=group)
         self.scene_client = self.create_client(SetObject, self.p["set_object_service"], callback_group=group)
+        self.sim_params_client = self.create_client(SetParameters, self.p["sim_parameters_service"],
+                                                    callback_group=group)
         self.reach_client = ActionClient(self, Reach, self.p["reach_action"], callback_group=group)
         self.grasp_client = ActionClient(self, Grasp, self.p["grasp_action"], callback_group=group)
         self.events_pub = self.create_publisher(String, self.p["events_topic"], 10)
@@ -129,6 +139,9 @@ class TrialExecutive(Node):
                                  if "/dlr_hand/joint_states" in e), "/dlr_hand/joint_states")
         self._have_arm = False
         self._have_hand = False
+        # Each driver's first command: it has joint states and controls (readiness; its goals are refused before).
+        self._commands_seen: set[str] = set()
+        self._commands_awaited = {e.partition(":")[0] for e in self.p["record_topics"]} & set(COMMAND_TOPICS)
         # Wall-clock measure of the motion phases (reach start to grasp result), for the benchmark.
         self.motion_start_ns: int | None = None
         self.motion_start_wall: float | None = None
@@ -140,6 +153,7 @@ class TrialExecutive(Node):
         is_clock = type_name == "rosgraph_msgs/msg/Clock"
         is_arm = topic == "/manus/joint_states"
         is_hand = topic == "/dlr_hand/joint_states"
+        is_command = topic in COMMAND_TOPICS
 
         def cb(data: bytes) -> None:
             stamp = _stamp_of(data) if stamped else None
@@ -153,6 +167,8 @@ class TrialExecutive(Node):
             elif is_hand:
                 self._have_hand = True
                 self._hand_raw = data
+            elif is_command:
+                self._commands_seen.add(topic)
             if self.recorder is not None:
                 t = stamp if stamp else self.now_ns()
                 self.recorder.write(topic, type_name, data, t)
@@ -167,6 +183,11 @@ class TrialExecutive(Node):
     def have_states(self) -> bool:
         """Whether both joint-state streams have been seen."""
         return self._have_arm and self._have_hand
+
+    def drivers_commanding(self) -> bool:
+        """Whether both drivers have published a command (so both have joint states of their own:
+        with one process per node, a driver may discover the backend after the executive does)."""
+        return self._commands_seen >= self._commands_awaited
 
     def latest_arm_state(self) -> JointState | None:
         from rclpy.serialization import deserialize_message
@@ -213,6 +234,19 @@ class TrialExecutive(Node):
         if elapsed - self._last_progress >= self.p["progress_period"] or elapsed < self._last_progress:
             self._last_progress = elapsed
             self.say(f"[{phase}] t = {elapsed:5.2f} s  {text}")
+
+    async def _resume(self, phase: str) -> None:
+        """Let the paused (lockstep) simulation run: the goals placed so far start at sim times that
+        no wall-clock timing changed."""
+        if not self.paused:
+            return
+        req = SetParameters.Request(parameters=[Parameter("paused", value=False).to_parameter_msg()])
+        resp = await self.sim_params_client.call_async(req)
+        result = resp.results[0] if resp.results else None
+        if result is None or not result.successful:
+            raise TrialFailure(phase, "the simulation backend did not resume: "
+                               + (result.reason if result is not None else "no answer"))
+        self.paused = False
 
     async def _goal(self, client: ActionClient, goal: Any, phase: str, feedback: Any) -> Any:
         handle = await client.send_goal_async(goal, feedback_callback=feedback)
@@ -266,6 +300,7 @@ class TrialExecutive(Node):
         now_cmc = self._cmc_now()
         if now_cmc is not None and float(np.linalg.norm(now_cmc[:2] - start_cmc[:2])) > self.p["home_tolerance"]:
             self._enter("home", self.p["home_duration"] + tr.settle_time)
+            await self._resume("home")  # (a trial that needs this move starts at a wall-timing-dependent time)
             home = Reach.Goal(duration=float(self.p["home_duration"]), settle_time=float(tr.settle_time))
             home.target.header.frame_id = self.p["world_frame"]
             home.target.point.x, home.target.point.y, home.target.point.z = (float(v) for v in start_cmc)
@@ -309,6 +344,7 @@ class TrialExecutive(Node):
             grasp_start_ns = start_ns + int(round((tr.reach_duration + tr.settle_time) * NS))
             grasp_goal.start_time = ns_to_stamp(grasp_start_ns)
             grasp_handle = await self._goal(self.grasp_client, grasp_goal, "grasp", grasp_fb)
+        await self._resume("reach")
         reach_res = (await reach_handle.get_result_async()).result
         end_ns = start_ns + int(round(reach_res.elapsed * NS)) if self.simulation else self.now_ns()
         self.event("reach_result", end_ns=end_ns, end_s=end_ns / NS, **_result_dict(reach_res))

@@ -57,7 +57,7 @@ NODE_NAME = "sim_backend"
 STREAMS = ("arm", "hand")
 
 RUNTIME_PARAMS = frozenset({
-    "lockstep_resend_timeout", "command_timeout",
+    "lockstep_resend_timeout", "command_timeout", "paused",
     "object.present", "object.position", "object.orientation", "object.radius", "object.height",
     "fault_drop_arm_state", "fault_drop_hand_state", "fault_freeze_arm_state", "fault_freeze_hand_state",
     "fault_delay_arm_state", "fault_delay_hand_state", "fault_noise_position_std", "fault_noise_velocity_std",
@@ -96,6 +96,9 @@ class SimBackendNode(Node):
         self.clock_mode = str(p["clock_mode"])
         if self.clock_mode not in ("lockstep", "realtime"):
             raise ValueError(f"clock_mode must be 'lockstep' or 'realtime', got {self.clock_mode!r}")
+        self._paused = bool(p["paused"])
+        if self._paused and self.clock_mode != "lockstep":
+            raise ValueError("paused: true needs clock_mode lockstep (real time cannot be held)")
         step_ns = self.sim.step_ns
         self._cycle_steps = self._steps_per(float(p["state_rate"]), "state_rate")
         self._pub_steps = {"arm": self._steps_per(float(p["arm_state_rate"]), "arm_state_rate"),
@@ -324,7 +327,7 @@ class SimBackendNode(Node):
 
     def _on_idle(self) -> None:
         """Lockstep with nobody to wait for: advance at the wall clock's pace."""
-        if not self.gate.awaited:
+        if not self.gate.awaited and not self._paused:
             self._advance()
 
     def _republish(self) -> None:
@@ -341,9 +344,13 @@ class SimBackendNode(Node):
             self._republish()
 
     def _on_resend_check(self) -> None:
+        now = self._steady.now().nanoseconds
+        if self._paused:  # time held: keep the current states coming for late joiners, quietly
+            if now - self._cycle_wall_ns >= self._startup_resend_ns:
+                self._republish()
+            return
         if not self.gate.awaited or self.gate.ready:
             return
-        now = self._steady.now().nanoseconds
         if self.sim.steps == 0:
             # Start-up: the first states are often lost before discovery completes; repeat them
             # often until every participant has answered once, and warn at the usual timeout.
@@ -403,7 +410,7 @@ class SimBackendNode(Node):
             error = buffer.offer(msg.name, msg.effort, stamp, self.sim.time_ns)
             if error is not None:
                 self._warn(f"malformed {stream}", f"ignored a malformed command on {topic}: {error}")
-            if lockstep and gate.answer(stream, stamp) and gate.ready:
+            if lockstep and gate.answer(stream, stamp) and gate.ready and not self._paused:
                 self._advance()
 
         return callback
@@ -453,6 +460,8 @@ class SimBackendNode(Node):
             timeout_to_ns(float(merged["command_timeout"]), "command_timeout")
             timeout_to_ns(float(merged["lockstep_resend_timeout"]), "lockstep_resend_timeout")
             int(merged["fault_noise_seed"])
+            if bool(merged["paused"]) and self.clock_mode != "lockstep":
+                raise ValueError("paused: true needs clock_mode lockstep (real time cannot be held)")
         except (ValueError, TypeError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
@@ -481,6 +490,12 @@ class SimBackendNode(Node):
                 b.timeout_ns = ns
         if "lockstep_resend_timeout" in names:
             self._resend_ns = timeout_to_ns(float(p["lockstep_resend_timeout"]))
+        if "paused" in names and bool(p["paused"]) != self._paused:
+            self._paused = bool(p["paused"])
+            self.get_logger().info(f"{'paused' if self._paused else 'resumed'} at sim time "
+                                   f"{self.sim.time_ns / NS_PER_S:.3f} s")
+            if not self._paused and self.gate.ready and self.gate.awaited:
+                self._advance()  # every answer is in already (without participants the idle timer runs)
 
     # ------------------------------------------------------------------ diagnostics
     def publish_diagnostics(self) -> None:
@@ -499,7 +514,7 @@ class SimBackendNode(Node):
                           ("no fresh command on " + ", ".join(self._command_topics[s] for s in stale) if stale
                            else "running"))
         values = {
-            "clock_mode": self.clock_mode, "sim_time": f"{sim_ns / NS_PER_S:.6f}",
+            "clock_mode": self.clock_mode, "paused": str(self._paused), "sim_time": f"{sim_ns / NS_PER_S:.6f}",
             "real_time_factor": f"{rtf:.3f}", "physics_steps": str(self.sim.steps),
             "waiting_for": ", ".join(waiting), "lockstep_resends": str(self.resends),
             "contacts": str(len(self.sim.contacts)), "object_present": str(self.sim.cylinder.present),
