@@ -521,6 +521,21 @@ def grid_2d(d_lo: float, d_hi: float, a_lo: float, a_hi: float, n_d: int, n_a: i
     return np.repeat(D, n_a), np.tile(A, n_d)
 
 
+def _local_minima(F: list[float]) -> list[int]:
+    """:func:`_grid_starts`' local minima of one problem: finite values not above either neighbour, in order."""
+    n = len(F)
+    if n == 1:
+        return [0] if -_INF < F[0] < _INF else []
+    # interior points j with their neighbours F[j - 1], F[j + 1] (zip stops with the range)
+    mins = [j for j, fl, f, fr in zip(range(1, n - 1), F, F[1:], F[2:], strict=False)
+            if f <= fl and f <= fr and -_INF < f < _INF]
+    if F[0] <= F[1] and -_INF < F[0] < _INF:
+        mins.insert(0, 0)
+    if F[-1] <= F[-2] and -_INF < F[-1] < _INF:
+        mins.append(n - 1)
+    return mins
+
+
 def minimize_1d_one(
     fun: Callable[[list[float]], list[float]], X: list[float], F: list[float], lo: float, hi: float, *,
     n_starts: int, step: float, xtol: float, max_iter: int,
@@ -531,34 +546,31 @@ def minimize_1d_one(
     """
     n = len(X)
     k = min(n_starts, n)
-    # _grid_starts: the local minima (stable order by value), padded with the best one.
-    left = [_INF, *F[:-1]]
-    right = [*F[1:], _INF]
-    mins = [j for j, (fl, f, fr) in enumerate(zip(left, F, right, strict=True)) if f <= fl and f <= fr and -_INF < f < _INF]
+    # _grid_starts: the local minima (stable order by value), padded with the best one. A padding
+    # start is never refined, but competes in the final argmin with its grid value.
+    mins = _local_minima(F)
     mins.sort(key=F.__getitem__)
-    first = mins[0] if mins else 0
-    idx = mins[:k] + [first] * (k - min(k, len(mins)))
-    genuine = [True] + [i < len(mins) for i in range(1, k)]
+    idx = mins[:k] + [mins[0] if mins else 0] * (k - min(k, len(mins)))
     dx = max((hi - lo) / max(n - 1, 1), 1e-300)
     h = min(step, 0.25 * dx)
     evals = n
     iters = 0
-    xs, fxs, blos, bhis, gs, Hs, act, coarse, resample = [], [], [], [], [], [], [], [], []
-    for i in range(k):
-        j = idx[i]
-        xs.append(X[j])
-        fxs.append(F[j])
-        blos.append(X[max(j - 1, 0)])
-        bhis.append(X[min(j + 1, n - 1)])
+    xs = [X[j] for j in idx]
+    fxs = [F[j] for j in idx]
+    blos = [X[max(j - 1, 0)] for j in idx]
+    bhis = [X[min(j + 1, n - 1)] for j in idx]
+    gs, Hs = [], []
+    for j in idx:
         g, H = _derivs_one(F[j - 1] if j > 0 else _INF, F[j], F[j + 1] if j < n - 1 else _INF, dx)
         gs.append(g)
         Hs.append(H)
-        act.append(_fin(F[j]) and genuine[i])
-        coarse.append(True)
-        resample.append(not _fin(g))
+    coarse = [True] * k
+    resample = [not _fin(g) for g in gs]
     cs = [0.0] * k
+    live = [i for i in range(k) if _fin(fxs[i]) and (i == 0 or i < len(mins))]  # the starts being refined
     for _ in range(max_iter):
-        for i in range(k):
+        still = []
+        for i in live:
             x, g, H, blo, bhi = xs[i], gs[i], Hs[i], blos[i], bhis[i]
             s = -_div(g, H)
             c = x + s
@@ -568,20 +580,19 @@ def minimize_1d_one(
             resample[i] = resample[i] and coarse[i]
             if resample[i]:
                 c = x
-            if act[i] and not coarse[i] and good and abs(s) <= h:  # the last, unevaluated step
+            if not coarse[i] and good and abs(s) <= h:  # the last, unevaluated step
                 xs[i] = c
                 fxs[i] = fxs[i] + 0.5 * g * s
-                act[i] = False
-            elif act[i]:
-                act[i] = coarse[i] or (abs(c - x) >= xtol and bhi - blo >= xtol and _fin(g))
-            cs[i] = c
-        live = [i for i in range(k) if act[i]]
+            elif coarse[i] or (abs(c - x) >= xtol and bhi - blo >= xtol and _fin(g)):
+                cs[i] = c
+                still.append(i)
+        live = still
         if not live:
             break
         pts: list[float] = []
         for i in live:
             c = cs[i]
-            pts += [c - h, c, c + h]
+            pts += (c - h, c, c + h)
         S = fun(pts)
         for m, i in enumerate(live):
             fm, c0, fp = S[3 * m], S[3 * m + 1], S[3 * m + 2]
@@ -596,9 +607,6 @@ def minimize_1d_one(
                 xs[i], fxs[i], gs[i], Hs[i] = c, c0, gc, Hc
                 coarse[i] = False
             resample[i] = not better
-        for i in range(k):
-            if not act[i]:
-                resample[i] = False
         evals += 3 * len(live)
         iters += 1
     j = _argmin(fxs)

@@ -59,8 +59,9 @@ from grasp_planner.optimizer import (
     minimize_2d_one,
     minimize_nelder_mead,
 )
-from grasp_planner.settings import ALPHA_MODES, PlannerConfig, file_version, load_planner_config
+from grasp_planner.settings import ALPHA_MODES, PlannerConfig, default_planner_config, file_version
 from grasp_planner.wrapping import (
+    ChainParams,
     FixedAlphaObjective,
     FreeAlphaObjective,
     GridTerms,
@@ -241,7 +242,7 @@ class BatchPlan:
             d=float(self.d[i]), alpha=float(self.alpha[i]), objective=float(self.objective[i]),
             palm_offset=float(self.palm_offset[i]), cmc_world=self.cmc_world[i].copy(), R_WH=self.R_WH[i].copy(),
             orientation_xyzw=self.orientation_xyzw[i].copy(), joints=self.joints[i].tolist(),
-            violated=self.limit_violation[i].tolist(), mcp=self.mcp[i].tolist(), pip=self.pip[i].tolist(),
+            violated=np.nonzero(self.limit_violation[i])[0].tolist(), mcp=self.mcp[i].tolist(), pip=self.pip[i].tolist(),
             dip_geometric=self.dip_geometric[i].tolist(), tip_clearance=self.tip_clearance[i].tolist(),
             dist=self.dist[i].tolist(), points_hand=self.points_hand[i].copy(), points_world=self.points_world[i].copy(),
             limits_enforced=self.limits_enforced, warnings=self.warnings_of(i), iterations=int(self.iterations[i]),
@@ -290,14 +291,14 @@ def _warnings(
 
 def _assemble(
     *, d: float, alpha: float, objective: float, palm_offset: float, cmc_world: Array, R_WH: Array,
-    orientation_xyzw: Array, joints: list[float], violated: list[bool], mcp: list[float], pip: list[float],
+    orientation_xyzw: Array, joints: list[float], violated: list[int], mcp: list[float], pip: list[float],
     dip_geometric: list[float], tip_clearance: list[float], dist: list[list[float]], points_hand: Array,
     points_world: Array, limits_enforced: bool, warnings: list[str], iterations: int, evaluations: int,
     solve_time: float, radius: float, center_world: Array, axis_world: Array, alpha_object: float, alpha_mode: str,
     objective_fingers: tuple[str, ...],
 ) -> GraspPlan:
-    """A :class:`GraspPlan` from one object's numbers (per-finger lists in LONG_FINGERS order; the
-    arrays become the plan's own: pass copies)."""
+    """A :class:`GraspPlan` from one object's numbers (per-finger lists in LONG_FINGERS order, ``violated``
+    the indices of the joints outside their limits; the arrays become the plan's own: pass copies)."""
     fingers = {}
     for k, name in enumerate(LONG_FINGERS):
         dk = dist[k]
@@ -309,7 +310,7 @@ def _assemble(
     return _new(GraspPlan, {
         "d": d, "alpha": alpha, "objective": objective, "palm_offset": palm_offset, "cmc_world": cmc_world, "R_WH": R_WH,
         "orientation_xyzw": orientation_xyzw, "joints": dict(zip(JOINT_NAMES, joints, strict=True)), "fingers": fingers,
-        "limit_violations": [n for n, v in zip(JOINT_NAMES, violated, strict=True) if v],
+        "limit_violations": [JOINT_NAMES[j] for j in violated],
         "limits_enforced": limits_enforced, "warnings": warnings, "iterations": iterations, "evaluations": evaluations,
         "solve_time": solve_time, "radius": radius, "center_world": center_world, "axis_world": axis_world,
         "alpha_object": alpha_object, "alpha_mode": alpha_mode, "objective_fingers": objective_fingers,
@@ -384,7 +385,8 @@ def _check_inputs(
 
 def _check_bounds(bounds: tuple[float, float]) -> tuple[float, float]:
     try:
-        lo, hi = (float(b) for b in bounds)
+        lo, hi = bounds
+        lo, hi = float(lo), float(hi)
     except (TypeError, ValueError):
         raise AlphaBoundsError(f"alpha bounds must be two angles (lo, hi) in rad, got {bounds!r}") from None
     if not (math.isfinite(lo) and math.isfinite(hi)):
@@ -608,7 +610,7 @@ def _resolve(
     enforce_limits: bool | None,
     solver: SolverOptions | None,
 ) -> tuple[HandModel, PlannerConfig, str, tuple[float, float], tuple[str, ...], bool, SolverOptions]:
-    cfg = config if config is not None else load_planner_config()
+    cfg = config if config is not None else default_planner_config()
     hd = hand if hand is not None else _load_hand(cfg.hand_file)
     mode = cfg.alpha_mode if alpha_mode is None else alpha_mode
     if mode not in ALPHA_MODES:
@@ -652,7 +654,8 @@ def plan_batch(
     enforce_limits : bool, optional
         Constrain the optimization to the joint limits.
     config : PlannerConfig, optional
-        Source of every default (``config/planner.yaml`` when None).
+        Source of every default (when None, ``config/planner.yaml`` via :func:`default_planner_config`:
+        a change to the file is seen within a second).
     solver : SolverOptions, optional
         Overrides ``config.solver``.
 
@@ -785,14 +788,16 @@ def plan_grasp(
         ZeroAxisError, AxisOrientationError, AlphaBoundsError, FingerSetError, NoGraspError.
     """
     t_start = time.perf_counter()
-    if np.ndim(center_world) != 1:
+    c, ax = _floats(center_world), _floats(axis_world)
+    rr = radius if isinstance(radius, float) else _floats(radius)
+    if _ndim(center_world, c) != 1:
         raise InputShapeError(f"the object's centre must be a 3-vector, got shape {np.shape(center_world)}")
-    if np.ndim(axis_world) != 1:
+    if _ndim(axis_world, ax) != 1:
         raise InputShapeError(f"the object's axis must be a 3-vector, got shape {np.shape(axis_world)}")
-    if np.ndim(radius) != 0:
+    if _ndim(radius, rr) != 0:
         raise InputShapeError(f"the radius must be a single number in metres, got {radius!r}")
     resolved = _resolve(hand, config, alpha_mode, alpha_bounds, fingers, enforce_limits, solver)
-    plan = _plan_one(t_start, resolved, center_world, axis_world, radius)
+    plan = _plan_one(t_start, resolved, c, ax, rr)
     if plan is not None:
         return plan
     batch = plan_batch(
@@ -803,13 +808,48 @@ def plan_grasp(
 
 
 # -- the single-object path -------------------------------------------------------------------
+def _floats(value: ArrayLike) -> Array | None:
+    """``value`` as a new float array, None if it is not numbers."""
+    try:
+        return np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        return None
+
+
+def _ndim(value: ArrayLike, converted: Array | float | None) -> int:
+    """``np.ndim(value)``, read from its conversion (:func:`_floats`, or a float) when there is one."""
+    if isinstance(converted, float):
+        return 0
+    return np.ndim(value) if converted is None else converted.ndim
+
+
+@dataclass(frozen=True, eq=False)
+class _Single:
+    """What a single plan needs of its hand, fingers, d grid and limit tolerance (see :func:`_single`)."""
+
+    hdat: _HandData
+    p: ChainParams  # all four long fingers
+    K: PointKernel  # the objective's fingers
+    in_sum: tuple[int, ...]  # their indices among LONG_FINGERS
+    r_max: float
+    X: list[float]  # minimize_1d's grid over d
+    Xc: Array  # the same as a complex array (for the kernel)
+    lo_tol: list[float]  # joint limits widened by the tolerance, JOINT_NAMES order
+    hi_tol: list[float]
+
+
 @lru_cache(maxsize=16)
-def _grid_1d(lo: float, hi: float, n: int) -> tuple[list[float], Array]:
-    """minimize_1d's grid as a list and as a complex array (for the kernel)."""
-    X = grid_1d(lo, hi, n)
+def _single(hand: HandModel, fingers: tuple[str, ...], grid_d: int, limit_tolerance: float) -> _Single:
+    """The per-(hand, fingers, grid, tolerance) constants of :func:`_plan_one`, computed once."""
+    hdat = _hand_data(hand)
+    X = grid_1d(*hdat.d_range, grid_d)
     Xc = np.array(X, dtype=complex)
     Xc.setflags(write=False)
-    return X, Xc
+    return _Single(
+        hdat, chain_params(hand), point_kernel(hand, fingers), tuple(LONG_FINGERS.index(f) for f in fingers),
+        max_radius(hand), X, Xc, [lo - limit_tolerance for lo in hdat.lo_list],
+        [hi + limit_tolerance for hi in hdat.hi_list],
+    )
 
 
 @lru_cache(maxsize=16)
@@ -824,35 +864,32 @@ def _grid_2d(
 def _plan_one(
     t_start: float,
     resolved: tuple[HandModel, PlannerConfig, str, tuple[float, float], tuple[str, ...], bool, SolverOptions],
-    center_world: ArrayLike,
-    axis_world: ArrayLike,
-    radius: float,
+    c: Array | None,
+    ax: Array | None,
+    radius: Array | float | None,
 ) -> GraspPlan | None:
     """:func:`plan_batch` for one object, step for step in Python scalars (see :func:`plan_grasp`).
 
-    Returns None for what it does not handle (enforced limits, Nelder-Mead) and for every request
+    ``c``, ``ax`` and ``radius`` are the inputs as float arrays or a float (None: not numbers). Returns None
+    for what it does not handle (enforced limits, Nelder-Mead) and for every request
     :func:`plan_batch` would reject or find no grasp for, so that plan_batch raises its error.
     """
     hd, cfg, mode, bounds, fs, enf, s = resolved
-    if enf or s.method != "newton":
+    if enf or s.method != "newton" or c is None or ax is None or radius is None or c.shape != (3,) or ax.shape != (3,):
         return None
-    try:
-        c = np.array(center_world, dtype=float)
-        ax = np.array(axis_world, dtype=float)
-        r = float(np.array(radius, dtype=float))
-    except (TypeError, ValueError):
-        return None
-    if c.shape != (3,) or ax.shape != (3,):
-        return None
+    r = float(radius)
+    cx, cy, cz = c.tolist()
     ux, uy, uz = ax.tolist()
     isfinite = math.isfinite
-    if not (isfinite(ux) and isfinite(uy) and isfinite(uz) and np.isfinite(c).all() and isfinite(r) and r > 0.0):
+    if not (isfinite(ux) and isfinite(uy) and isfinite(uz) and isfinite(cx) and isfinite(cy) and isfinite(cz)
+            and isfinite(r) and r > 0.0):
         return None
     norm = math.sqrt((ux * ux + uz * uz) + uy * uy)  # the order of np.einsum's sum of three squares
     if norm < _ZERO_AXIS:
         return None
     ux, uy, uz = ux / norm, uy / norm, uz / norm
-    hdat = _hand_data(hd)
+    ctx = _single(hd, fs, s.grid_d, cfg.limit_tolerance)
+    hdat = ctx.hdat
     (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = hdat.R_rows
     # object_alpha: u_H = R_WH^T u
     h0 = ux * r00 + uy * r10 + uz * r20
@@ -866,17 +903,16 @@ def _plan_one(
         alpha_obj += math.pi
     if mode == "fixed" and not bounds[0] - 1e-12 <= alpha_obj <= bounds[1] + 1e-12:
         return None
-    if r > max_radius(hd):
+    if r > ctx.r_max:
         return None
 
     d_lo, d_hi = hdat.d_range
-    K = point_kernel(hd, fs)
+    K = ctx.K
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         if mode == "fixed":
-            X, Xc = _grid_1d(d_lo, d_hi, s.grid_d)
             obj = FixedAlphaObjective(K, alpha_obj, r)
-            m = minimize_1d_one(obj, X, obj.values(Xc).tolist(), d_lo, d_hi, n_starts=s.n_starts, step=s.fd_step_d,
-                                xtol=s.xtol_d, max_iter=s.max_iter)
+            m = minimize_1d_one(obj, ctx.X, obj.values(ctx.Xc).tolist(), d_lo, d_hi, n_starts=s.n_starts,
+                                step=s.fd_step_d, xtol=s.xtol_d, max_iter=s.max_iter)
             d, alpha = m.x, alpha_obj
         else:
             D, A, terms = _grid_2d(K, d_lo, d_hi, bounds[0], bounds[1], s.grid_d, s.grid_alpha)
@@ -887,19 +923,18 @@ def _plan_one(
             d, alpha = m.x, m.alpha
     if not isfinite(m.f):
         return None
-    w = wrap_point(chain_params(hd), d, alpha, r)
+    w = wrap_point(ctx.p, d, alpha, r)
     if not w.feasible:
         return None
 
     t = hdat.t
     f = 0.0
-    for k, name in enumerate(LONG_FINGERS):
-        if name in fs:
-            Dk = w.D[k]
-            f += (Dk[0] + Dk[1] + Dk[2]) - 3.0 * r
+    for k in ctx.in_sum:
+        Dk = w.D[k]
+        f += (Dk[0] + Dk[1] + Dk[2]) - 3.0 * r
     kref = hdat.kref
     tip_x = w.tip_geometric[kref][0]
-    reach = (tip_x if isfinite(tip_x) else w.points[kref][3][0]) - (r + t[0])
+    reach = (tip_x if isfinite(tip_x) else float(w.points[kref, 3, 0])) - (r + t[0])
     if mode == "free":
         R = hd.R_WH @ rotation_x(alpha_obj - alpha)
         quat = quat_from_matrix(R)
@@ -908,22 +943,21 @@ def _plan_one(
         R = hd.R_WH.copy()
         quat = hdat.quat.copy()
     o0, o1, o2 = r + t[0], hdat.y_ref, d
-    cx, cy, cz = c.tolist()
     cmc = np.array([cx - (r00 * o0 + r01 * o1 + r02 * o2), cy - (r10 * o0 + r11 * o1 + r12 * o2),
                     cz - (r20 * o0 + r21 * o1 + r22 * o2)])
-    pts = np.array(w.points)
+    pts = w.points
     pts_w = pts @ R.T + cmc
     joints = hdat.thumb_list[:]
-    for k in range(len(LONG_FINGERS)):
-        joints += (0.0, w.mcp[k], w.pip[k], w.pip[k])
-    tol = cfg.limit_tolerance
-    viol = [v < lo - tol or v > hi + tol for v, lo, hi in zip(joints, hdat.lo_list, hdat.hi_list, strict=True)]
-    warnings = _warnings(w.tip_clearance, [j for j, v in enumerate(viol) if v], joints, hdat.lo_list, hdat.hi_list,
-                         mode, alpha, alpha_obj, bounds, reach, hd.reference_finger, d, hdat.d_range)
+    for mcp, pip in zip(w.mcp, w.pip, strict=True):
+        joints += (0.0, mcp, pip, pip)
+    lo, hi = ctx.lo_tol, ctx.hi_tol
+    violated = [j for j, v in enumerate(joints) if v < lo[j] or v > hi[j]]
+    warnings = _warnings(w.tip_clearance, violated, joints, hdat.lo_list, hdat.hi_list, mode, alpha, alpha_obj,
+                         bounds, reach, hd.reference_finger, d, hdat.d_range)
     dist = [[Dk[0] - r, Dk[1] - r, Dk[2] - r] for Dk in w.D]
     return _assemble(
         d=d, alpha=alpha, objective=f, palm_offset=r + t[0], cmc_world=cmc, R_WH=R, orientation_xyzw=quat,
-        joints=joints, violated=viol, mcp=w.mcp, pip=w.pip, dip_geometric=w.dip_geometric,
+        joints=joints, violated=violated, mcp=w.mcp, pip=w.pip, dip_geometric=w.dip_geometric,
         tip_clearance=w.tip_clearance, dist=dist, points_hand=pts, points_world=pts_w, limits_enforced=False,
         warnings=warnings, iterations=m.iterations, evaluations=m.evaluations,
         solve_time=time.perf_counter() - t_start, radius=r, center_world=c, axis_world=np.array([ux, uy, uz]),

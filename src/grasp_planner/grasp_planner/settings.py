@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+import time
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
@@ -156,3 +157,25 @@ def load_planner_config(path: str | os.PathLike[str] = "planner.yaml") -> Planne
     if version is None:  # missing or unreadable: let the loader raise its ConfigError
         return PlannerConfig.from_parameters(node_parameters(name, NODE_NAME), source=name)
     return _load(name, version)
+
+
+#: Seconds between two looks at ``planner.yaml`` by :func:`default_planner_config`.
+DEFAULT_CONFIG_RECHECK = 1.0
+_default: tuple[float, PlannerConfig] | None = None  # (time.monotonic() of the last look, its config)
+
+
+def default_planner_config() -> PlannerConfig:
+    """:func:`load_planner_config` of ``planner.yaml``, the planner's settings when a call names none.
+
+    Looked up again (the file's stat, the working directory) at most every
+    :data:`DEFAULT_CONFIG_RECHECK` s, so that a plan makes no system call: a changed file is
+    picked up within that time.
+    """
+    global _default
+    now = time.monotonic()
+    cached = _default
+    if cached is not None and now - cached[0] < DEFAULT_CONFIG_RECHECK:
+        return cached[1]
+    cfg = load_planner_config()
+    _default = (now, cfg)
+    return cfg

@@ -284,6 +284,9 @@ class PointKernel:
     a2cr2: Array
     always_feasible: bool
     no_clamp: bool
+    rows: tuple[tuple[float, float, float, float, float], ...]  # per finger (mx0, my, mz, cr, sr)
+    t: tuple[float, ...]  # thicknesses t0..t3
+    two_a: tuple[float, float]  # 2 a1, 2 a2
 
 
 @lru_cache(maxsize=64)
@@ -307,6 +310,7 @@ def _point_kernel(p: ChainParams) -> PointKernel:
     return PointKernel(
         p, mx0, my, mz, cr, sr, col(mz), col(my), col(cr), col(sr), col(mx0),
         col(2.0 * float(p.a[0]) * p.cr), col(2.0 * float(p.a[1]) * p.cr), feasible, no_clamp,
+        tuple(zip(mx0, my, mz, cr, sr, strict=True)), tuple(t), (2.0 * float(p.a[0]), 2.0 * float(p.a[1])),
     )
 
 
@@ -360,21 +364,21 @@ _Finger = tuple[complex, complex, complex, float, float]
 def _fingers_at(K: PointKernel, ca: float, sa: float, r: float) -> list[_Finger]:
     """Per finger: ``q1 + i (z cos a - y sin a)`` (the MCP's projection at d = 0), ``alpha``,
     ``beta``, ``2 a1 cos a cos rho``, ``2 a2 cos a cos rho`` (see :func:`_kernel_core`)."""
-    a1, a2 = 2.0 * float(K.p.a[0]) * ca, 2.0 * float(K.p.a[1]) * ca
+    a1, a2 = K.two_a[0] * ca, K.two_a[1] * ca
     return [(complex(m0 - r, z * ca - y * sa), complex(ca + c, sa * s), complex(ca - c, sa * s), a1 * c, a2 * c)
-            for m0, y, z, c, s in zip(K.mx0, K.my, K.mz, K.cr, K.sr, strict=True)]
+            for m0, y, z, c, s in K.rows]
 
 
 def _python_values(K: PointKernel, fingers: list[_Finger], ica: complex, ds: list[float], r: float) -> list[float]:
     """:func:`_kernel_core` in Python complex arithmetic, one point at a time (for a few points)."""
-    t = K.p.t
-    R1, R2 = r + float(t[1]), r + float(t[2])
+    t0, t1, t2, _ = K.t
+    R1, R2 = r + t1, r + t2
     RR1, RR2, z1, z2, r3 = R1 * R1, R2 * R2, 1j * R1, 1j * R2, 3.0 * r
     check = not K.always_feasible
     if check:
-        th0 = r + (max(float(t[0]), float(t[1])) - CLEARANCE_TOL)
-        th1 = r + (max(float(t[1]), float(t[2])) - CLEARANCE_TOL)
-        th2 = r + (float(t[2]) - CLEARANCE_TOL)
+        th0 = r + (max(t0, t1) - CLEARANCE_TOL)
+        th1 = r + (max(t1, t2) - CLEARANCE_TOL)
+        th2 = r + (t2 - CLEARANCE_TOL)
     sqrt = math.sqrt
     out = []
     for d in ds:
@@ -421,8 +425,7 @@ class FixedAlphaObjective:
     def values(self, d: Array) -> Array:
         """f at the d values of a complex array (imaginary parts zero), shape (m,)."""
         if self._cols is None:
-            cols = np.array(self._fingers, dtype=complex)  # (F, 5)
-            self._cols = tuple(cols[:, j : j + 1] for j in range(5))
+            self._cols = tuple(np.array(self._fingers, dtype=complex).T[:, :, None])  # 5 columns (F, 1)
         base, al, be, ac1, ac2 = self._cols
         return _kernel_core(self._K, base - d * np.array(self._ica), al, be, ac1, ac2, self._r)
 
@@ -479,7 +482,7 @@ class PointWrap(NamedTuple):
     """:func:`wrap` at one point, as Python floats; per finger of the ChainParams (lists of F).
 
     ``D`` is [MCP, PIP, DIP, TIP] distances from the axis, ``points`` the MCP, PIP, DIP and
-    commanded TIP as [x, y, z] lists, ``tip_geometric`` an [x, y, z] list (nan if it does not exist).
+    commanded TIP as an (F, 4, 3) array, ``tip_geometric`` an [x, y, z] list (nan if it does not exist).
     """
 
     mcp: list[float]
@@ -487,35 +490,18 @@ class PointWrap(NamedTuple):
     dip_geometric: list[float]
     tip_clearance: list[float]
     D: list[list[float]]
-    points: list[list[list[float]]]
+    points: Array
     tip_geometric: list[list[float]]
     feasible: bool
 
 
 @lru_cache(maxsize=64)
 def _scalar_params(p: ChainParams) -> tuple[tuple[tuple[float, ...], ...], tuple[float, ...], tuple[float, ...]]:
-    fingers = tuple((float(m[0]), float(m[1]), float(m[2]), float(m[1]) - p.y_ref, float(c), float(s))
+    """Per finger MCP x, y, z, y - y_ref, x - t0, cos rho, sin rho; the thicknesses; the link lengths."""
+    t0 = float(p.t[0])
+    fingers = tuple((float(m[0]), float(m[1]), float(m[2]), float(m[1]) - p.y_ref, float(m[0]) - t0, float(c), float(s))
                     for m, c, s in zip(p.mcp, p.cr, p.sr, strict=True))
     return fingers, tuple(float(v) for v in p.t), tuple(float(v) for v in p.a)
-
-
-def _link_step(
-    q1: float, q2: float, R: float, a: float, ca: float, cr: float, srsa: float
-) -> tuple[float, float, float, float]:
-    """One step of the chain at one point, in Python floats: from the joint at (q1, q2) of the
-    projected plane, its distance D from the axis, the angle phi of the link tangent to the circle
-    of radius R, and the next joint after a link of length ``a`` (the same joint when ``a`` is 0)."""
-    s2 = q1 * q1 + q2 * q2
-    T = math.sqrt(max(s2 - R * R, 0.0))
-    u1, u2 = q1 / s2, q2 / s2
-    cth = -(u2 * T + u1 * R)
-    sth = u2 * R - u1 * T
-    A = ca * sth
-    Bc = cr * cth + srsa * sth
-    if a:
-        lam = (a * ca * cr) / math.sqrt(A * A + Bc * Bc)
-        q1, q2 = q1 + lam * sth, q2 + lam * cth
-    return math.sqrt(s2), math.atan2(A, Bc), q1, q2
 
 
 def wrap_point(p: ChainParams, d: float, alpha: float, r: float) -> PointWrap:
@@ -525,21 +511,40 @@ def wrap_point(p: ChainParams, d: float, alpha: float, r: float) -> PointWrap:
     t0, t1, t2, t3 = t
     a1, a2, a3 = a
     ca, sa = math.cos(alpha), math.sin(alpha)
-    sqrt, cos, sin = math.sqrt, math.cos, math.sin
+    sqrt, cos, sin, atan2 = math.sqrt, math.cos, math.sin, math.atan2
     th0, th1 = r + (max(t0, t1) - CLEARANCE_TOL), r + (max(t1, t2) - CLEARANCE_TOL)
     th2, th3 = r + (t2 - CLEARANCE_TOL), r + (t3 - CLEARANCE_TOL)
-    R1, R2, R3 = r + t1, r + t2, r + t3
+    R3 = r + t3
+    # MCP -> PIP -> DIP (the steps of _chain), then the distal link's tangent (geometric DIP):
+    # circle radius, link length (0: no next joint) and link length times cos a.
+    links = ((r + t1, a1, a1 * ca), (r + t2, a2, a2 * ca), (R3, 0.0, 0.0))
     q1_0 = -r  # (mx - t0) - r, per finger below
-    out_mcp, out_pip, out_dip, out_clear, out_D, out_pts, out_tip = [], [], [], [], [], [], []
+    out_mcp, out_pip, out_dip, out_clear, out_D, out_tip = [], [], [], [], [], []
+    out_pts: list[float] = []  # (F, 4, 3) flattened
     feasible = True
-    for mx, my, mz, myr, cr, sr in fingers:
+    for mx, my, mz, myr, mx0, cr, sr in fingers:
         q2 = (mz - d) * ca - myr * sa
-        q1 = (mx - t0) + q1_0
+        q1 = mx0 + q1_0
         srsa = sa * sr
-        # MCP -> PIP -> DIP (the steps of _chain), then the distal link's tangent (geometric DIP)
-        D0, phi1, q1, q2 = _link_step(q1, q2, R1, a1, ca, cr, srsa)
-        D1, phi2, q1, q2 = _link_step(q1, q2, R2, a2, ca, cr, srsa)
-        D2, phi3, _, _ = _link_step(q1, q2, R3, 0.0, ca, cr, srsa)
+        Ds, phis = [], []
+        for R, length, aca in links:
+            # From the joint at (q1, q2) of the projected plane: its distance from the axis, the angle
+            # of the link tangent to the circle of radius R, and the next joint.
+            s2 = q1 * q1 + q2 * q2
+            T = s2 - R * R
+            T = sqrt(0.0 if T < 0.0 else T)
+            u1, u2 = q1 / s2, q2 / s2
+            cth = -(u2 * T + u1 * R)
+            sth = u2 * R - u1 * T
+            A = ca * sth
+            Bc = cr * cth + srsa * sth
+            Ds.append(sqrt(s2))
+            phis.append(atan2(A, Bc))
+            if length:
+                lam = (aca * cr) / sqrt(A * A + Bc * Bc)
+                q1, q2 = q1 + lam * sth, q2 + lam * cth
+        D0, D1, D2 = Ds
+        phi1, phi2, phi3 = phis
         if D2 < th3:
             phi3 = math.nan
         feasible = feasible and D0 >= th0 and D1 >= th1 and D2 >= th2
@@ -549,21 +554,19 @@ def wrap_point(p: ChainParams, d: float, alpha: float, r: float) -> PointWrap:
         cc, sc = cos(c3), sin(c3)
         tip1 = q1 + a3 * sc * cr
         tip2 = q2 + a3 * (cc * ca - sc * sr * sa)
-        D_tip = sqrt(tip1 * tip1 + tip2 * tip2)
-        # Joint points by forward kinematics in the finger's plane.
+        Ds.append(sqrt(tip1 * tip1 + tip2 * tip2))
+        # Joint points by forward kinematics in the finger's plane (the commanded distal link at c3).
         s_, c_ = sin(mcp), cos(mcp)
         x1, y1, z1 = mx + a1 * (s_ * cr), my + a1 * (s_ * sr), mz + a1 * c_
-        phi = mcp + pip
-        s_, c_ = sin(phi), cos(phi)
+        s_, c_ = sin(mcp + pip), cos(mcp + pip)
         x2, y2, z2 = x1 + a2 * (s_ * cr), y1 + a2 * (s_ * sr), z1 + a2 * c_
-        phi = mcp + 2.0 * pip
-        s_, c_ = sin(phi), cos(phi)
-        out_pts.append([[mx, my, mz], [x1, y1, z1], [x2, y2, z2], [x2 + a3 * (s_ * cr), y2 + a3 * (s_ * sr), z2 + a3 * c_]])
+        out_pts += (mx, my, mz, x1, y1, z1, x2, y2, z2, x2 + a3 * (sc * cr), y2 + a3 * (sc * sr), z2 + a3 * cc)
         s_, c_ = sin(phi3), cos(phi3)
         out_tip.append([x2 + a3 * (s_ * cr), y2 + a3 * (s_ * sr), z2 + a3 * c_])
         out_mcp.append(mcp)
         out_pip.append(pip)
         out_dip.append(phi3 - phi2)
-        out_clear.append(D_tip - R3)
-        out_D.append([D0, D1, D2, D_tip])
-    return PointWrap(out_mcp, out_pip, out_dip, out_clear, out_D, out_pts, out_tip, feasible)
+        out_clear.append(Ds[3] - R3)
+        out_D.append(Ds)
+    points = np.array(out_pts).reshape(len(fingers), 4, 3)
+    return PointWrap(out_mcp, out_pip, out_dip, out_clear, out_D, points, out_tip, feasible)
