@@ -71,8 +71,7 @@ def measure(seconds: float, driver_pid: int, backend_pid: int) -> dict[str, Any]
     """Observe the running driver for ``seconds`` while closing and opening the hand; return the figures."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from grasp_common.ros import COMMAND_QOS
-    from rclpy.action import ActionClient
+    from grasp_common.ros import COMMAND_QOS, ThreadSafeActionClient
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
@@ -106,7 +105,7 @@ def measure(seconds: float, driver_pid: int, backend_pid: int) -> dict[str, Any]
 
     node.create_subscription(JointState, "/dlr_hand/joint_commands", on_command, COMMAND_QOS)
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 50)
-    client = ActionClient(node, Grasp, "/dlr_hand_driver/grasp")
+    client = ThreadSafeActionClient(node, Grasp, "/dlr_hand_driver/grasp")
 
     def spin_until(pred: Any, timeout: float) -> bool:
         deadline = time.monotonic() + timeout

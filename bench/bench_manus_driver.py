@@ -80,8 +80,7 @@ def measure(seconds: float, driver_pid: int, backend_pid: int) -> dict[str, Any]
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from grasp_common.arm_model import load_arm
-    from grasp_common.ros import COMMAND_QOS
-    from rclpy.action import ActionClient
+    from grasp_common.ros import COMMAND_QOS, ThreadSafeActionClient
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
@@ -117,7 +116,7 @@ def measure(seconds: float, driver_pid: int, backend_pid: int) -> dict[str, Any]
 
     node.create_subscription(JointState, "/manus/joint_commands", on_command, COMMAND_QOS)
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 50)
-    client = ActionClient(node, Reach, "/manus_driver/reach")
+    client = ThreadSafeActionClient(node, Reach, "/manus_driver/reach")
 
     def spin_until(pred: Any, timeout: float) -> bool:
         deadline = time.monotonic() + timeout

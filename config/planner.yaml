@@ -58,6 +58,8 @@ grasp_plan:
   ros__parameters:
     service: /grasp_planner/plan_grasp   # service called without --local (the node's default name)
     timeout: 5.0                         # s to wait for the service and its answer (--timeout)
+    resend_after: 1.0                    # s: an unanswered request is sent again (a response is lost when the
+                                         # server has not yet discovered the client, e.g. on a loaded machine)
     # History depth of the client's response reader. With Fast DDS every client of a service receives
     # every client's responses (the rmw keeps its own): with many clients at once, a reader of the
     # default depth 10 can lose its own answer before it takes it.

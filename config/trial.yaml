@@ -33,6 +33,7 @@ trial_executive:
                                      # stream (control 500 Hz, contacts, markers) samples the trial at the same instants
     ready_timeout: 20.0              # wall s for every node, service and action server to come up
     plan_timeout: 10.0               # wall s for the plan
+    drain_timeout: 2.0               # wall s, at most, for the recording to catch up with the grasp's result
     phase_timeout_factor: 10.0       # a motion phase fails after factor x its sim duration in wall time
     phase_timeout_min: 20.0          # ... but never sooner than this, wall s
     command_gap_warning: 0.010       # s: a longer pause in a driver's commands during the motion is a report warning

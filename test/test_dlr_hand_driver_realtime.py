@@ -14,8 +14,7 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from dlr_hand_driver.node import DlrHandDriverNode
 from grasp_common.hand_model import JOINT_NAMES
-from grasp_common.ros import STATE_QOS
-from rclpy.action import ActionClient
+from grasp_common.ros import STATE_QOS, ThreadSafeActionClient
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
@@ -48,7 +47,7 @@ def test_timer_mode_across_processes_reaches_case_a(ros_context: Any, spin: Any,
     diags: list[DiagnosticStatus] = []
     node.create_subscription(DiagnosticArray, "/diagnostics",
                              lambda m: diags.extend(s for s in m.status if s.name.startswith("dlr_hand_driver")), 10)
-    client = ActionClient(node, Grasp, "/dlr_hand_driver/grasp")
+    client = ThreadSafeActionClient(node, Grasp, "/dlr_hand_driver/grasp")
     spin(node)
     assert client.wait_for_server(timeout_sec=30.0), driver.output()
     assert wait_for(lambda: any(s.level == DiagnosticStatus.OK for s in diags), 30.0), driver.output()

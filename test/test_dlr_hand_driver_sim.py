@@ -19,9 +19,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from dlr_hand_driver.node import DlrHandDriverNode
 from grasp_common.config import node_parameters
 from grasp_common.hand_model import JOINT_NAMES, LONG_FINGERS, load_hand
-from grasp_common.ros import COMMAND_QOS, STATE_QOS, stamp_to_ns
+from grasp_common.ros import COMMAND_QOS, STATE_QOS, ThreadSafeActionClient, stamp_to_ns
 from grasp_planner.planner import GraspPlan, plan_grasp
-from rclpy.action import ActionClient
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
@@ -49,7 +48,7 @@ class Client(Node):
 
     def __init__(self, context: Any) -> None:
         super().__init__("hand_test_client", context=context)
-        self.grasp = ActionClient(self, Grasp, "/dlr_hand_driver/grasp")
+        self.grasp = ThreadSafeActionClient(self, Grasp, "/dlr_hand_driver/grasp")
         self.lock = threading.Lock()
         self.feedback: list[Any] = []
         self.states: list[JointState] = []

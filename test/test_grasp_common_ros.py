@@ -49,3 +49,96 @@ def test_a_node_serves_on_every_executor_and_stops_on_sigint(kind: str, node_pro
 def test_make_executor_refuses_unknown_kinds(ros_context: object) -> None:
     with pytest.raises(ValueError, match="unknown executor"):
         make_executor("fast", ros_context)  # type: ignore[arg-type]
+
+
+class _SlowRegistration:
+    """Stands in for an action client's handle: after sending a request it stalls the sending
+    thread, so that the response is back before rclpy registers the request's future."""
+
+    def __init__(self, handle: object, stall: float) -> None:
+        self._handle, self._stall = handle, stall
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._handle, name)
+
+    def __enter__(self) -> object:
+        return self._handle.__enter__()  # type: ignore[attr-defined]
+
+    def __exit__(self, *exc: object) -> object:
+        return self._handle.__exit__(*exc)  # type: ignore[attr-defined]
+
+    def send_goal_request(self, request: object) -> object:
+        seq = self._handle.send_goal_request(request)  # type: ignore[attr-defined]
+        time.sleep(self._stall)
+        return seq
+
+
+@pytest.mark.parametrize("safe", [True, False])
+def test_goals_sent_from_another_thread_get_their_response(safe: bool, ros_context: object, spin: object) -> None:
+    """Jazzy's ActionClient loses a goal response that arrives before the sending thread registered
+    the request (seen in the cross-process tests under load); ThreadSafeActionClient does not."""
+    from grasp_common.ros import ThreadSafeActionClient
+    from rclpy.action import ActionClient, ActionServer
+    from rclpy.node import Node
+    from support.waiting import wait_for
+
+    from grasp_interfaces.action import Grasp
+
+    def execute(handle: object) -> object:
+        handle.succeed()  # type: ignore[attr-defined]
+        return Grasp.Result(success=True, message="done")
+
+    server_node = Node("race_server", context=ros_context)
+    ActionServer(server_node, Grasp, "race", execute_callback=execute)
+    client_node = Node("race_client", context=ros_context)
+    client = (ThreadSafeActionClient if safe else ActionClient)(client_node, Grasp, "race")
+    spin(server_node, client_node)  # type: ignore[operator]
+    assert client.wait_for_server(timeout_sec=10.0)
+    client._client_handle = _SlowRegistration(client._client_handle, 0.3)
+    future = client.send_goal_async(Grasp.Goal())  # from this thread, not the executor's
+    if safe:
+        assert wait_for(future.done, 10.0) and future.result().accepted
+        result = future.result().get_result_async()
+        assert wait_for(result.done, 10.0) and result.result().result.message == "done"
+    else:  # the response came back first and was dropped: the future never completes
+        assert not wait_for(future.done, 2.0)
+
+
+def test_call_with_resend_sends_an_unanswered_request_again() -> None:
+    """A lost response (the server had not discovered the client yet) costs one resend, not the call."""
+    from grasp_common.ros import call_with_resend
+    from rclpy.task import Future
+
+    class LossyClient:
+        def __init__(self) -> None:
+            self.sent: list[Future] = []
+            self.removed: list[Future] = []
+
+        def service_is_ready(self) -> bool:
+            return True
+
+        def call_async(self, request: object) -> Future:
+            self.sent.append(Future())
+            return self.sent[-1]
+
+        def remove_pending_request(self, future: Future) -> None:
+            self.removed.append(future)
+
+    class Spinner:
+        def __init__(self, client: LossyClient) -> None:
+            self.client = client
+
+        def spin_once(self, timeout_sec: float) -> None:
+            time.sleep(min(timeout_sec, 0.01))
+            if len(self.client.sent) >= 2:  # the first request's answer is lost, the second's comes
+                self.client.sent[-1].set_result(("answer to", len(self.client.sent)))
+
+    client = LossyClient()
+    assert call_with_resend(client, Spinner(client), "req", timeout=5.0, resend_after=0.1) == ("answer to", 2)
+    assert client.removed == [client.sent[0]]
+    silent = LossyClient()
+    assert call_with_resend(silent, type("Idle", (), {"spin_once": lambda self, timeout_sec: time.sleep(
+        min(timeout_sec, 0.01))})(), "req", timeout=0.35, resend_after=0.1) is None
+    assert len(silent.sent) >= 3 and set(silent.removed) == set(silent.sent)  # nothing left pending
+    with pytest.raises(ValueError, match="resend_after"):
+        call_with_resend(client, Spinner(client), "req", timeout=1.0, resend_after=0.0)

@@ -152,6 +152,24 @@ def test_command_gaps_within_the_window() -> None:
     assert g["commands"] == 500 and g["max_gap_ms"] == pytest.approx(2.0) and g["median_gap_ms"] == pytest.approx(2.0)
     assert command_gaps(t, 0.0, 2.0)["max_gap_ms"] == pytest.approx(1200.0 - 998.0)
     assert math.isnan(command_gaps(t, 5.0, 6.0)["max_gap_ms"])
+    # a state re-sent by the lockstep backend is answered twice: one control cycle
+    again = np.concatenate([t, t[100:103]])
+    assert command_gaps(again, 0.0, 1.1) == g
+
+
+def test_resent_states_count_once_in_a_series() -> None:
+    from grasp_trial.report import series_from_messages
+    from sensor_msgs.msg import JointState
+
+    def state(stamp_ms: int, q: float) -> JointState:
+        m = JointState(name=["shoulder", "elbow"], position=[q, -q], velocity=[0.0, 0.0])
+        m.header.stamp.nanosec = stamp_ms * 1_000_000
+        return m
+
+    msgs = [(0, state(0, 0.0)), (1, state(2, 0.1)), (2, state(2, 0.1)), (3, state(4, 0.2))]
+    s = series_from_messages(msgs, ["shoulder", "elbow"])
+    np.testing.assert_allclose(s.t, [0.0, 0.002, 0.004])
+    np.testing.assert_allclose(s.position[:, 0], [0.0, 0.1, 0.2])
 
 
 def test_a_paused_controller_is_a_report_warning() -> None:

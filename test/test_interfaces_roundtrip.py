@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from rclpy.action import ActionClient
+from grasp_common.ros import ThreadSafeActionClient
 from rclpy.node import Node
 from support.echo_server import ACTIONS, MESSAGES, SERVICES, EchoServer, types
 from support.fill import fill, seed_of
@@ -55,7 +55,7 @@ def _roundtrip_all(client_node: Node, run: Any) -> None:
             resp = wait_future(cli.call_async(req), 10.0)
             assert resp == fill(t.Response, seed_of(req)), f"{name}: response differs from the expected echo"
     for name, t in acts.items():
-        ac = ActionClient(client_node, t, f"/echo/{name}")
+        ac = ThreadSafeActionClient(client_node, t, f"/echo/{name}")
         assert ac.wait_for_server(timeout_sec=15.0), f"action /echo/{name} never came up"
         for seed in SEEDS:
             goal = fill(t.Goal, random.Random(seed))

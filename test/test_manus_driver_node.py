@@ -14,9 +14,8 @@ import threading
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from grasp_common.ros import COMMAND_QOS, STATE_QOS, ns_to_stamp, stamp_to_ns
+from grasp_common.ros import COMMAND_QOS, STATE_QOS, ThreadSafeActionClient, ns_to_stamp, stamp_to_ns
 from manus_driver.node import ManusDriverNode
-from rclpy.action import ActionClient
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -82,7 +81,7 @@ class LockstepPlant(Node):
 class Client(Node):
     def __init__(self, context):
         super().__init__("reach_test_client", context=context)
-        self.client = ActionClient(self, Reach, "/manus_driver/reach")
+        self.client = ThreadSafeActionClient(self, Reach, "/manus_driver/reach")
         self.feedback: list = []
         self.diagnostics: list[DiagnosticStatus] = []
         self.create_subscription(DiagnosticArray, "/diagnostics",

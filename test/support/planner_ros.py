@@ -48,15 +48,13 @@ class PlanClient:
                 raise TimeoutError(f"service {self.client.srv_name} not available after {timeout} s")
             time.sleep(0.02)
 
-    def call(self, request: Any, timeout: float = 20.0) -> Any:
-        future = self.client.call_async(request)
-        deadline = time.monotonic() + timeout
-        while not future.done():
-            if time.monotonic() > deadline:
-                self.client.remove_pending_request(future)
-                raise TimeoutError(f"no answer from {self.client.srv_name} after {timeout} s")
-            self.executor.spin_once(timeout_sec=0.05)
-        return future.result()
+    def call(self, request: Any, timeout: float = 20.0, resend_after: float = 2.0) -> Any:
+        from grasp_common.ros import call_with_resend
+
+        response = call_with_resend(self.client, self.executor, request, timeout, resend_after)
+        if response is None:
+            raise TimeoutError(f"no answer from {self.client.srv_name} after {timeout} s")
+        return response
 
     def close(self) -> None:
         self.executor.shutdown(timeout_sec=2.0)

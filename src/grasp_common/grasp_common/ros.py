@@ -10,12 +10,15 @@ from __future__ import annotations
 
 import os
 import sys
+import threading
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
 import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.action import ActionClient
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
@@ -118,6 +121,72 @@ def _print_help(prog: str, description: str, params_file: str | os.PathLike[str]
                 print(f"  {key} = {value!r}")
         except ConfigError as exc:
             print(f"  (cannot read: {exc})")
+
+
+def call_with_resend(client: Any, executor: Any, request: Any, timeout: float, resend_after: float) -> Any | None:
+    """Call a service, spinning ``executor`` (which holds the client's node) in this thread.
+
+    Returns the response, or None when none came within ``timeout`` s (waiting for the service
+    included). A request still unanswered after ``resend_after`` s is sent again: a response is
+    lost when the server has not yet discovered the client's response reader (Fast DDS gives up
+    after 100 ms; seen right after start-up on a loaded machine). Only for idempotent services.
+    """
+    if not resend_after > 0.0:
+        raise ValueError(f"resend_after must be > 0 s, got {resend_after!r}")
+    deadline = time.monotonic() + timeout
+    while not client.service_is_ready():  # polled faster than Client.wait_for_service's 0.25 s
+        if time.monotonic() >= deadline:
+            return None
+        time.sleep(0.02)
+    future = client.call_async(request)
+    resend = time.monotonic() + resend_after
+    try:
+        while not future.done():
+            now = time.monotonic()
+            if now >= deadline:
+                return None
+            if now >= resend:
+                client.remove_pending_request(future)
+                future = client.call_async(request)
+                resend = now + resend_after
+            executor.spin_once(timeout_sec=min(deadline, resend) - now)
+        return future.result()
+    finally:
+        if not future.done():
+            client.remove_pending_request(future)
+
+
+class ThreadSafeActionClient(ActionClient):
+    """An rclpy ``ActionClient`` whose requests may be sent from any thread.
+
+    Jazzy's ``ActionClient`` registers a request's future only after sending the request; when the
+    executor's thread handles the response in between, the response is dropped ("Ignoring
+    unexpected goal response") and the future never completes. That happens when a goal is sent
+    from another thread than the one spinning the node (a test, a GUI, a lab's own thread), rarely,
+    more often on a loaded machine. Here sending and registering a request, and starting to handle
+    a response, exclude each other. Use it exactly like ``ActionClient``.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._request_lock = threading.RLock()
+
+    def send_goal_async(self, *args: Any, **kwargs: Any) -> Any:
+        with self._request_lock:
+            return super().send_goal_async(*args, **kwargs)
+
+    def _cancel_goal_async(self, goal_handle: Any) -> Any:
+        with self._request_lock:
+            return super()._cancel_goal_async(goal_handle)
+
+    def _get_result_async(self, goal_handle: Any) -> Any:
+        with self._request_lock:
+            return super()._get_result_async(goal_handle)
+
+    async def execute(self, taken_data: Any) -> None:
+        with self._request_lock:  # a request being sent is registered first
+            pass
+        await super().execute(taken_data)
 
 
 class DeferredGoals:

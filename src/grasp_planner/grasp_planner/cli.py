@@ -16,7 +16,6 @@ import json
 import math
 import os
 import sys
-import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -62,12 +61,14 @@ def build_parser(defaults: dict[str, Any]) -> argparse.ArgumentParser:
     return p
 
 
-def call_service(request: Any, service: str, timeout: float, qos_depth: int) -> Any | None:
+def call_service(request: Any, service: str, timeout: float, qos_depth: int, resend_after: float) -> Any | None:
     """Call a PlanGrasp service; return its response, or None when none came within ``timeout`` s.
 
-    ``qos_depth``: history depth of the client (see :func:`grasp_planner.node.service_qos`).
+    ``qos_depth``: history depth of the client (see :func:`grasp_planner.node.service_qos`);
+    ``resend_after``: s after which an unanswered request is sent again (planning is idempotent).
     """
     import rclpy
+    from grasp_common.ros import call_with_resend
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
 
@@ -81,19 +82,7 @@ def call_service(request: Any, service: str, timeout: float, qos_depth: int) -> 
     try:
         executor.add_node(node)
         client = node.create_client(PlanGrasp, service, qos_profile=service_qos(qos_depth))
-        deadline = time.monotonic() + timeout
-        while not client.service_is_ready():  # polled faster than Client.wait_for_service's 0.25 s
-            if time.monotonic() >= deadline:
-                return None
-            time.sleep(0.02)
-        future = client.call_async(request)
-        while not future.done():
-            remaining = deadline - time.monotonic()
-            if remaining <= 0.0:
-                client.remove_pending_request(future)
-                return None
-            executor.spin_once(timeout_sec=min(remaining, 0.1))
-        return future.result()
+        return call_with_resend(client, executor, request, timeout, resend_after)
     finally:
         executor.shutdown()
         node.destroy_node()
@@ -178,7 +167,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return EXIT_USAGE
         response = service.handle(request).response
     else:
-        response = call_service(request, args.service, args.timeout, int(defaults["qos_depth"]))
+        response = call_service(request, args.service, args.timeout, int(defaults["qos_depth"]),
+                                float(defaults["resend_after"]))
         if response is None:
             msg = (f"no answer from the service {args.service} (grasp_interfaces/srv/PlanGrasp) within "
                    f"{args.timeout:g} s: is grasp_planner_node running with the same ROS_DOMAIN_ID "

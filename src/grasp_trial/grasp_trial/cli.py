@@ -176,6 +176,11 @@ def _run(args: argparse.Namespace) -> int:
         outcome = task.result()
         if isinstance(outcome, BaseException):
             raise outcome
+        # The grasp result can overtake the last states and commands (one process per node): let
+        # the recording catch up with the trial's end, so that the report holds all of it.
+        drain = time.monotonic() + settings["drain_timeout"]
+        while exe.end_ns is not None and not exe.recorded_through(exe.end_ns) and time.monotonic() < drain:
+            time.sleep(0.005)
         status, failed_phase, message = "success", None, "every phase succeeded"
     except TrialFailure as f:
         failed_phase, message = f.phase, f.message

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 from grasp_common.arm_model import ArmModel
-from grasp_common.ros import declare_from_yaml, ns_to_stamp
+from grasp_common.ros import ThreadSafeActionClient, declare_from_yaml, ns_to_stamp
 from grasp_planner.conversions import make_request, quaternion_from_axis, response_to_dict
 from rcl_interfaces.srv import SetParameters
 from rclpy.action import ActionClient
@@ -123,8 +123,8 @@ class TrialExecutive(Node):
         self.scene_client = self.create_client(SetObject, self.p["set_object_service"], callback_group=group)
         self.sim_params_client = self.create_client(SetParameters, self.p["sim_parameters_service"],
                                                     callback_group=group)
-        self.reach_client = ActionClient(self, Reach, self.p["reach_action"], callback_group=group)
-        self.grasp_client = ActionClient(self, Grasp, self.p["grasp_action"], callback_group=group)
+        self.reach_client = ThreadSafeActionClient(self, Reach, self.p["reach_action"], callback_group=group)
+        self.grasp_client = ThreadSafeActionClient(self, Grasp, self.p["grasp_action"], callback_group=group)
         self.events_pub = self.create_publisher(String, self.p["events_topic"], 10)
         self._subs = []
         for entry in self.p["record_topics"]:
@@ -139,9 +139,13 @@ class TrialExecutive(Node):
                                  if "/dlr_hand/joint_states" in e), "/dlr_hand/joint_states")
         self._have_arm = False
         self._have_hand = False
-        # Each driver's first command: it has joint states and controls (readiness; its goals are refused before).
-        self._commands_seen: set[str] = set()
-        self._commands_awaited = {e.partition(":")[0] for e in self.p["record_topics"]} & set(COMMAND_TOPICS)
+        # Latest stamp recorded per joint stream (states and commands): readiness (each driver's first
+        # command: it has joint states of its own) and the recording's catching up with the trial's end.
+        self._stream_stamps: dict[str, int] = {}
+        recorded = {e.partition(":")[0] for e in self.p["record_topics"]}
+        self._commands_awaited = recorded & set(COMMAND_TOPICS)
+        self._streams_awaited = self._commands_awaited | (recorded & {self._arm_topic, self._hand_topic})
+        self.end_ns: int | None = None  # the trial's end (trial time), once known
         # Wall-clock measure of the motion phases (reach start to grasp result), for the benchmark.
         self.motion_start_ns: int | None = None
         self.motion_start_wall: float | None = None
@@ -153,7 +157,7 @@ class TrialExecutive(Node):
         is_clock = type_name == "rosgraph_msgs/msg/Clock"
         is_arm = topic == "/manus/joint_states"
         is_hand = topic == "/dlr_hand/joint_states"
-        is_command = topic in COMMAND_TOPICS
+        is_stream = topic in COMMAND_TOPICS or is_arm or is_hand
 
         def cb(data: bytes) -> None:
             stamp = _stamp_of(data) if stamped else None
@@ -167,8 +171,8 @@ class TrialExecutive(Node):
             elif is_hand:
                 self._have_hand = True
                 self._hand_raw = data
-            elif is_command:
-                self._commands_seen.add(topic)
+            if is_stream and stamp is not None:
+                self._stream_stamps[topic] = stamp
             if self.recorder is not None:
                 t = stamp if stamp else self.now_ns()
                 self.recorder.write(topic, type_name, data, t)
@@ -187,7 +191,12 @@ class TrialExecutive(Node):
     def drivers_commanding(self) -> bool:
         """Whether both drivers have published a command (so both have joint states of their own:
         with one process per node, a driver may discover the backend after the executive does)."""
-        return self._commands_seen >= self._commands_awaited
+        return self._commands_awaited <= self._stream_stamps.keys()
+
+    def recorded_through(self, t_ns: int) -> bool:
+        """Whether every recorded joint stream (states, commands) has a message stamped ``t_ns`` or
+        later: the recording holds the trial up to then (a result can overtake the last states)."""
+        return all(self._stream_stamps.get(t, -1) >= t_ns for t in self._streams_awaited)
 
     def latest_arm_state(self) -> JointState | None:
         from rclpy.serialization import deserialize_message
@@ -365,6 +374,7 @@ class TrialExecutive(Node):
         self.motion_end_wall = time.monotonic()
         grasp_end_ns = (grasp_start_ns + int(round(grasp_res.elapsed * NS))) if self.simulation else self.now_ns()
         self.event("grasp_result", end_ns=grasp_end_ns, end_s=grasp_end_ns / NS, **_result_dict(grasp_res))
+        self.end_ns = grasp_end_ns
         if self.motion_start_wall is not None:
             self.run_info["motion_sim_s"] = round((grasp_end_ns - start_ns) / NS, 3) if self.simulation else None
             self.run_info["motion_wall_s"] = round(self.motion_end_wall - self.motion_start_wall, 3)

@@ -52,6 +52,8 @@ def series_from_messages(messages: list[tuple[int, Any]], names: list[str], orig
 
     The time of a sample is the message's header stamp when set, else its log time, minus
     ``origin_ns`` (subtracted in integer nanoseconds, so that runs shifted in time give equal series).
+    A state re-sent with the same stamp (the lockstep backend's resend when an answer is late) is
+    kept once.
     """
     ts, pos, vel = [], [], []
     for t_ns, msg in messages:
@@ -67,7 +69,9 @@ def series_from_messages(messages: list[tuple[int, Any]], names: list[str], orig
     if not ts:
         return Series.empty(names)
     order = np.argsort(np.asarray(ts), kind="stable")
-    return Series(np.asarray(ts)[order], list(names), np.asarray(pos)[order], np.asarray(vel)[order])
+    t = np.asarray(ts)[order]
+    first = order[np.r_[True, np.diff(t) != 0.0]]
+    return Series(np.asarray(ts)[first], list(names), np.asarray(pos)[first], np.asarray(vel)[first])
 
 
 @dataclass
@@ -148,9 +152,10 @@ def command_gaps(times: Array, start: float, end: float) -> dict[str, float | in
     In lockstep every state is answered, so the gaps equal the control period; in real time a
     longer gap means the driver (or the machine) did not keep up. The end is excluded: a command
     stamped at the result's instant may be sent after the result and miss the recording when
-    the trial stops (seen with one process per node).
+    the trial stops (seen with one process per node). Commands are counted by stamp: a state the
+    lockstep backend re-sent is answered twice, and counts once.
     """
-    t = np.sort(times[(times >= start) & (times < end)])
+    t = np.unique(times[(times >= start) & (times < end)])
     if t.size < 2:
         return {"commands": int(t.size), "max_gap_ms": math.nan, "median_gap_ms": math.nan}
     gaps = np.diff(t)
