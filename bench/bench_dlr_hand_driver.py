@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 from grasp_common.isolation import reserve_domain
 from grasp_common.processes import stop_process
+from loop_figures import own_clock_rows
 
 RATE_HZ = 500.0
 CASE_A = ((-0.051, -0.257, 0.0), (0.0, 0.0, 1.0), 0.0224)       # design note: object centre, axis, r
@@ -171,11 +172,6 @@ def table(fig: dict[str, Any]) -> str:
     diags = fig["diags"]
     after = [i for i, d in enumerate(diags) if d["recording"] == "False"]
     rec = [d for i, d in enumerate(diags) if d["recording"] == "True" or (after and i == after[-1])]
-    own = np.asarray([list(map(float, d["loop_period_ms_p50_p99_max"].split())) for d in rec
-                      if "nan" not in d.get("loop_period_ms_p50_p99_max", "nan")] or [[math.nan] * 3])
-    own_err = np.asarray([list(map(float, d["period_error_ms_p50_p99_max"].split())) for d in rec
-                          if "nan" not in d.get("period_error_ms_p50_p99_max", "nan")] or [[math.nan] * 3])
-    own_rate = [float(d["loop_rate_hz"]) for d in rec if d.get("loop_rate_hz", "nan") != "nan"]
     faults = [d["message"] for d in rec if d["level"] == "2"]
     res = fig["results"]
     ok = [r for _, r in res if r.success]
@@ -193,12 +189,7 @@ def table(fig: dict[str, Any]) -> str:
         ("period at the observer p50 / p99 / max", f"{p50:.3f} / {p99:.3f} / {pmax:.3f} ms", "", ""),
         ("period error at the observer p50 / p99 / max", f"{e50:.3f} / {e99:.3f} / {emax:.3f} ms", "p99 < 1 ms",
          "yes" if e99 < 1.0 else "NO"),
-        ("driver loop rate, slowest second (own clock)", f"{min(own_rate, default=math.nan):.1f} Hz", ">= 495 Hz",
-         "yes" if own_rate and min(own_rate) >= 0.99 * RATE_HZ else "NO"),
-        ("driver loop period p50 / worst p99 / max (own clock)",
-         f"{np.nanmedian(own[:, 0]):.3f} / {np.nanmax(own[:, 1]):.3f} / {np.nanmax(own[:, 2]):.3f} ms", "", ""),
-        ("driver period error, worst p99 (own clock)", f"{np.nanmax(own_err[:, 1]):.3f} ms", "< 1 ms",
-         "yes" if np.nanmax(own_err[:, 1]) < 1.0 else "NO"),
+        *own_clock_rows(diags, RATE_HZ),
         ("CPU share, driver process", f"{100 * fig['cpu']['driver']:.1f} % of one core", "", ""),
         ("CPU share, backend process", f"{100 * fig['cpu']['backend']:.1f} % of one core", "", ""),
         ("grasp goals (1.2 s, close / open) succeeded", f"{len(ok)} / {len(res)}", "all", ""),

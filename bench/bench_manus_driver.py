@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 from grasp_common.isolation import reserve_domain
 from grasp_common.processes import stop_process
+from loop_figures import own_clock_rows
 
 RATE_HZ = 500.0
 MODES = {   # bench name: (driver trigger, use_sim_time)
@@ -188,9 +189,6 @@ def table(fig: dict[str, Any], base: np.ndarray) -> str:
     p50, p99, pmax = percentiles(periods)
     e50, e99, emax = percentiles(err)
     rec = [d for d in fig["diags"] if d.get("recording") == "True" or d is fig["diags"][-1]]
-    own = [list(map(float, d["timer_period_ms_p50_p99_max"].split())) for d in rec
-           if d.get("timer_period_ms_p50_p99_max", "n/a") != "n/a"]
-    own_arr = np.asarray(own) if own else np.zeros((1, 3))
     faults = [d["message"] for d in rec if d["level"] == "2"]
     res = fig["results"]
     ok = [r for r in res if r.success]
@@ -202,9 +200,7 @@ def table(fig: dict[str, Any], base: np.ndarray) -> str:
         ("period at the observer p50 / p99 / max", f"{p50:.3f} / {p99:.3f} / {pmax:.3f} ms", "", ""),
         ("period error at the observer p50 / p99 / max", f"{e50:.3f} / {e99:.3f} / {emax:.3f} ms", "p99 < 1 ms",
          "yes" if e99 < 1.0 else "NO"),
-        ("driver timer period p50 / p99 / max (own clock; medians of 0.5 s windows, max overall)",
-         f"{np.median(own_arr[:, 0]):.3f} / {np.median(own_arr[:, 1]):.3f} / {np.max(own_arr[:, 2]):.3f} ms"
-         if own else "n/a (no timer: trigger state)", "", ""),
+        *own_clock_rows(fig["diags"], RATE_HZ),
         ("backend: sim time slipped behind wall time (machine too slow)", f"{fig['slip_ms']:.0f} ms", "0", ""),
         ("CPU share, driver process", f"{100 * fig['cpu']['driver']:.1f} % of one core", "", ""),
         ("CPU share, backend process", f"{100 * fig['cpu']['backend']:.1f} % of one core", "", ""),

@@ -55,3 +55,4 @@ dlr_hand_driver:
     diagnostics_rate: 1.0                 # Hz: /diagnostics (and at once on a safe stop or recovery)
     hardware_id: dlr_hit_hand_ii
     timing_window: 5000                   # most control cycles kept between two diagnostics for the loop figures
+    period_error_threshold: 0.001         # s: periods this far off nominal are counted (diagnostics' totals)

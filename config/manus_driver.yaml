@@ -24,3 +24,5 @@ manus_driver:
     cancel_stop_time: 0.3               # s, smooth stop on the line after a cancel
     feedback_rate: 50.0                 # Hz of action feedback (0 = every control cycle)
     diagnostics_rate: 2.0               # Hz
+    timing_window: 5000                 # most timer cycles kept between two diagnostics for the loop figures
+    period_error_threshold: 0.001       # s: timer periods this far off nominal are counted (diagnostics' totals)

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from dlr_hand_driver.control import JointGains, pd_torque
-from dlr_hand_driver.state import LoopTiming, StateError, StateReader
+from dlr_hand_driver.state import StateError, StateReader
 from dlr_hand_driver.trajectory import JointMotion
 from grasp_common.timelaw import PolynomialTrajectory
 from hypothesis import given, settings
@@ -152,17 +152,3 @@ def test_state_reader_reorders_and_refuses_bad_states() -> None:
         r.read(["a", "b", "c"], [1.0, 1.0, 2.0], [])
     with pytest.raises(StateError, match="more than once"):
         r.read(["a", "b", "a", "c"], [1.0, 1.0, 2.0, 0.0], [0.0] * 4)
-
-
-def test_loop_timing_figures() -> None:
-    lt = LoopTiming(0.002, window=1000)
-    assert math.isnan(lt.summary()["rate"])
-    t = 0
-    for k in range(501):
-        lt.tick(t)
-        t += 2_000_000 if k % 100 else 3_000_000  # every 100th period 1 ms late
-    s = lt.summary()
-    assert s["error_median"] == 0.0
-    assert s["error_max"] == pytest.approx(0.001)
-    assert s["rate"] == pytest.approx(500 / (500 * 0.002 + 5 * 0.001), rel=1e-9)
-    assert 0.99 < s["rate_fraction"] < 1.0

@@ -67,6 +67,8 @@ def test_timer_mode_across_processes_reaches_case_a(ros_context: Any, spin: Any,
     values = {kv.key: kv.value for kv in ok[-1].values}
     assert values["trigger"] == "timer" and values["mode"] in ("holding", "moving")
     assert math.isfinite(float(values["loop_rate_hz"]))
+    assert 0 <= int(values["period_errors_over_threshold_total"]) <= int(values["loop_periods_total"])
+    assert int(values["loop_periods_total"]) > 100
 
 
 def test_frozen_and_delayed_state_streams_stop_the_hand(ros_context: Any, spin: Any) -> None:

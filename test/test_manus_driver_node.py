@@ -241,3 +241,12 @@ def test_timer_trigger_holds_at_rest_with_zero_torque(ros_context, spin):
     assert wait_for(lambda: len(plant.commands) > 50, 10.0)
     assert all(t == [0.0, 0.0] for _, t in plant.commands[5:])
     np.testing.assert_allclose(ARM.fk(plant.plant.q), ARM.start_point, atol=1e-12)
+    # the timer loop's figures on /diagnostics (the keys both drivers publish, grasp_common.loop_timing)
+    assert wait_for(lambda: any(int(_values(d).get("loop_periods_total", "0")) > 50 for d in client.diagnostics), 10.0)
+    values = _values(client.diagnostics[-1])
+    assert math.isfinite(float(values["loop_rate_hz"])) and values["period_error_threshold_ms"] == "1.000"
+    assert 0 <= int(values["period_errors_over_threshold_total"]) <= int(values["loop_periods_total"])
+
+
+def _values(status: DiagnosticStatus) -> dict[str, str]:
+    return {kv.key: kv.value for kv in status.values}

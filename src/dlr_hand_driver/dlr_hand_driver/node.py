@@ -33,7 +33,8 @@ from typing import Any
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from grasp_common.hand_model import load_hand
-from grasp_common.ros import COMMAND_QOS, STATE_QOS, DeferredGoals, declare_from_yaml, ns_to_stamp, stamp_to_ns
+from grasp_common.loop_timing import LoopTiming
+from grasp_common.ros import STATE_QOS, STREAM_WRITER_QOS, DeferredGoals, declare_from_yaml, ns_to_stamp, stamp_to_ns
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
@@ -45,7 +46,7 @@ from trajectory_msgs.msg import JointTrajectory
 from dlr_hand_driver.controller import Cycle, GoalRefused, Outcome
 from dlr_hand_driver.goal import GoalError, JointGoal, make_goal, resolve_target
 from dlr_hand_driver.settings import NODE_NAME, PARAMS_FILE, build_controller, build_tolerances
-from dlr_hand_driver.state import Freshness, LoopTiming, StateError, StateReader
+from dlr_hand_driver.state import Freshness, StateError, StateReader
 from dlr_hand_driver.structure import HandStructure
 from grasp_interfaces.action import Grasp
 
@@ -89,7 +90,7 @@ class DlrHandDriverNode(Node):
         self.controller = build_controller(self.structure, p)
         self._reader = StateReader(self.structure.joint_names)
         self._names = list(self.structure.joint_names)
-        self.timing = LoopTiming(1.0 / rate, int(p["timing_window"]))
+        self.timing = LoopTiming(1.0 / rate, int(p["timing_window"]), float(p["period_error_threshold"]))
         fb_rate = float(p["feedback_rate"])
         self._feedback_period_ns = round(1e9 / fb_rate) if fb_rate > 0 else None
         self._state_topic = str(p["state_topic"])
@@ -109,7 +110,7 @@ class DlrHandDriverNode(Node):
         # overlap, and no timer shares a group with the state subscription (on a MultiThreadedExecutor,
         # a timer in the subscription's group delays it). The controller is guarded by self._lock.
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._cmd_pub = self.create_publisher(JointState, str(p["command_topic"]), COMMAND_QOS)
+        self._cmd_pub = self.create_publisher(JointState, str(p["command_topic"]), STREAM_WRITER_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, str(p["diagnostics_topic"]), 10)
         # Timer mode: the callback stores the state for the next tick; state mode: it runs a cycle.
         self._state_sub = self.create_subscription(JointState, self._state_topic, self._on_state, STATE_QOS,
@@ -361,20 +362,13 @@ class DlrHandDriverNode(Node):
         else:
             st.level = DiagnosticStatus.OK
             st.message = "moving" if mode == "moving" else "holding"
-        timing = self.timing.summary()  # the control cycles since the previous diagnostics
-        self.timing.reset()
         age = self._fresh.age_s(self._now_ns())
         last = self._last_outcome
         values = {
             "mode": mode,
             "trigger": self._trigger,
             "state_age_s": f"{age:.4f}",
-            "loop_rate_hz": f"{timing['rate']:.2f}",
-            "loop_period_ms_p50_p99_max": " ".join(f"{timing[k] * 1e3:.3f}" for k in
-                                                   ("period_median", "period_p99", "period_max")),
-            "period_error_ms_p50_p99_max": " ".join(f"{timing[k] * 1e3:.3f}" for k in
-                                                    ("error_median", "error_p99", "error_max")),
-            "loop_periods": str(int(timing["periods"])),
+            **self.timing.diagnostic_values(),  # the control cycles since the previous diagnostics
             "cycles": str(self._cycles),
             "saturated_cycles": str(self._saturated_cycles),
             "stopped_on_contact_now": ",".join(self.controller.stopped_on_contact),

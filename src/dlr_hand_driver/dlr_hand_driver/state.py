@@ -1,16 +1,15 @@
-"""Reading joint states by name, and measuring the control loop's timing.
+"""Reading joint states by name, and their freshness.
 
 :class:`StateReader` maps a ``sensor_msgs/JointState``'s (names, position, velocity) onto the
 structure's joint order, in any order and with extra joints ignored, and refuses missing joints,
-wrong lengths and non-finite values with a message naming them. :class:`LoopTiming` keeps a
-window of control-cycle wall times and reports rate and period-error percentiles (for
-``/diagnostics`` and the benchmark). Pure module: numpy only.
+wrong lengths and non-finite values with a message naming them; :class:`Freshness` says when the
+stream went stale. (The loop's timing is :class:`grasp_common.loop_timing.LoopTiming`.) Pure
+module: numpy only.
 """
 
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Sequence
 
 import numpy as np
@@ -74,67 +73,6 @@ class StateReader:
             raise StateError("joint state is not finite (NaN or inf) for "
                              + ", ".join(self.joint_names[i] for i in np.flatnonzero(bad)))
         return q, qd
-
-
-class LoopTiming:
-    """Timing of a periodic loop from the wall times of its cycles.
-
-    Parameters
-    ----------
-    period : float
-        Nominal period (s).
-    window : int
-        Number of most recent cycles kept.
-    """
-
-    def __init__(self, period: float, window: int = 5000) -> None:
-        if not period > 0.0:
-            raise ValueError(f"loop period must be > 0, got {period}")
-        self.period = float(period)
-        self._t: deque[int] = deque(maxlen=max(2, int(window)))
-
-    def tick(self, wall_ns: int) -> None:
-        """Record one cycle at wall time ``wall_ns`` (ns, monotonic)."""
-        self._t.append(int(wall_ns))
-
-    def reset(self) -> None:
-        """Forget the recorded cycles but the last (the next period is still measured from it)."""
-        last = self._t[-1] if self._t else None
-        self._t.clear()
-        if last is not None:
-            self._t.append(last)
-
-    @property
-    def count(self) -> int:
-        """Cycles recorded in the window."""
-        return len(self._t)
-
-    def periods(self) -> FloatArray:
-        """Periods between recorded cycles (s)."""
-        t = np.fromiter(self._t, dtype=np.int64, count=len(self._t))
-        return np.diff(t).astype(float) / 1e9
-
-    def summary(self) -> dict[str, float]:
-        """Figures of the recorded window (NaN with fewer than 2 cycles).
-
-        Keys: ``rate`` (Hz, periods over their summed span), ``rate_fraction`` (of nominal),
-        ``period_median``, ``period_p99``, ``period_max`` (s), ``error_median``, ``error_p99``,
-        ``error_max`` (s, of ``|period - nominal|``) and ``periods`` (count).
-        """
-        p = self.periods()
-        keys = ("rate", "rate_fraction", "period_median", "period_p99", "period_max", "error_median",
-                "error_p99", "error_max")
-        if p.size == 0:
-            out = dict.fromkeys(keys, float("nan"))
-            out["periods"] = 0.0
-            return out
-        span = float(np.sum(p))
-        rate = p.size / span if span > 0 else float("inf")
-        err = np.abs(p - self.period)
-        return {"rate": rate, "rate_fraction": rate * self.period, "period_median": float(np.median(p)),
-                "period_p99": float(np.percentile(p, 99)), "period_max": float(np.max(p)),
-                "error_median": float(np.median(err)), "error_p99": float(np.percentile(err, 99)),
-                "error_max": float(np.max(err)), "periods": float(p.size)}
 
 
 class Freshness:

@@ -33,6 +33,12 @@ STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=Re
 COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
 """Joint commands (torques) to the hardware or the backend."""
 
+STREAM_WRITER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+"""Publishers of the 500 Hz streams (joint states, commands, ``/clock``): 2 s of history, so that a
+reliable reader that lags (the trial's recorder with one process per node, on a loaded machine)
+loses no sample; a writer's depth 10 dropped some. Readers choose their own depth: the control
+loops keep STATE_QOS / COMMAND_QOS (10: a late loop takes the newest), the recorder a deep one."""
+
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """Last-value topics (markers, scene): late subscribers get the last message."""
@@ -224,7 +230,7 @@ EXECUTORS = ("events", "single", "multi")
 """Executor names of :func:`make_executor` (and of the nodes' ``--executor`` flag)."""
 EXECUTOR_ENV = "GRASP_EXECUTOR"
 """Environment variable with the default ``--executor`` of every node entry point."""
-DEFAULT_EXECUTOR = "single"
+DEFAULT_EXECUTOR = "events"
 
 
 def make_executor(kind: str, context: Context) -> Any:
@@ -258,8 +264,8 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None, *,
     """Run one node until SIGINT/SIGTERM, then shut down cleanly; return a process exit code.
 
     The command line is ``NAME [-h] [--executor events|single|multi] [--ros-args ...]``; the
-    executor defaults to ``$GRASP_EXECUTOR``, else ``single`` (the EventsExecutor is faster but,
-    across processes, rarely lost an action goal's response in our tests; see the README).
+    executor defaults to ``$GRASP_EXECUTOR``, else ``events`` (rclpy's EventsExecutor: a driver's
+    500 Hz loop at about half the CPU and jitter of the SingleThreadedExecutor; see the README).
 
     Parameters
     ----------

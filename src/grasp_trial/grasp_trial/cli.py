@@ -42,10 +42,9 @@ def _parser() -> argparse.ArgumentParser:
     clock.add_argument("--hardware", action="store_true",
                        help="no simulation backend: drive the lab's hardware topics (/manus/*, /dlr_hand/*)")
     p.add_argument("--processes", action="store_true", help="one process per node (plain entry points)")
-    p.add_argument("--executor", choices=("events", "single", "multi"), default=os.environ.get("GRASP_TRIAL_EXECUTOR"),
-                   help="executor of the in-process nodes (default: events, the fastest, when every node is in "
-                        "this process; single with --processes or --hardware, where the executive's actions "
-                        "cross processes; see README)")
+    p.add_argument("--executor", choices=("events", "single", "multi"),
+                   default=os.environ.get("GRASP_TRIAL_EXECUTOR", "events"),
+                   help="executor of the nodes in this process (default: events, the fastest; see README)")
     p.add_argument("--output", type=Path, default=None,
                    help="folder for report.json, report.md, plots and trial.mcap (default: results/<time>-<case>)")
     p.add_argument("--isolated", action="store_true",
@@ -109,8 +108,6 @@ def _run(args: argparse.Namespace) -> int:
         isolate()
     arm = load_arm()
     mode = "hardware" if args.hardware else ("realtime" if args.realtime else "lockstep")
-    if args.executor is None:  # across processes the EventsExecutor rarely lost an action goal's response
-        args.executor = "single" if args.processes or args.hardware else "events"
     output = args.output or _default_output(trial)
     output.mkdir(parents=True, exist_ok=True)
     (output / "logs").mkdir(exist_ok=True)

@@ -31,9 +31,10 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point
 from grasp_common.arm_model import load_arm
+from grasp_common.loop_timing import LoopTiming
 from grasp_common.ros import (
-    COMMAND_QOS,
     STATE_QOS,
+    STREAM_WRITER_QOS,
     DeferredGoals,
     declare_from_yaml,
     ns_to_stamp,
@@ -106,9 +107,11 @@ class ManusDriverNode(Node):
         self._cycles_at_diag = 0
         self._saturated_at_diag = 0
         self._diag_ns: int | None = None
-        self._tick_wall_ns: list[int] = []              # steady-clock times of the control cycles (timer)
+        # wall times of the timer's control cycles (the loop figures on /diagnostics)
+        self.timing = LoopTiming(1.0 / float(p["control_rate"]), int(p["timing_window"]),
+                                 float(p["period_error_threshold"]))
 
-        self._cmd_pub = self.create_publisher(JointState, str(p["command_topic"]), COMMAND_QOS)
+        self._cmd_pub = self.create_publisher(JointState, str(p["command_topic"]), STREAM_WRITER_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, str(p["diagnostics_topic"]), 10)
         self.create_subscription(JointState, str(p["state_topic"]), self._on_state, STATE_QOS)
         # A goal runs in the control cycles; its execute callback runs once its outcome is known.
@@ -177,8 +180,7 @@ class ManusDriverNode(Node):
     def _on_timer(self) -> None:
         now = self._now_ns()
         with self._lock:
-            if len(self._tick_wall_ns) < 100_000:
-                self._tick_wall_ns.append(time.perf_counter_ns())
+            self.timing.tick(time.monotonic_ns())
             problem = self._freshness_problem(now)
             if problem is not None:
                 cycle = self.controller.set_fault(problem, now)
@@ -302,8 +304,6 @@ class ManusDriverNode(Node):
             saturated = ctl.saturated_cycles - self._saturated_at_diag
             period = (now - self._diag_ns) / 1e9 if self._diag_ns is not None and now > self._diag_ns else 0.0
             self._cycles_at_diag, self._saturated_at_diag, self._diag_ns = ctl.cycles, ctl.saturated_cycles, now
-            ticks = np.diff(np.asarray(self._tick_wall_ns[-100_000:], dtype=np.int64)) / 1e6
-            self._tick_wall_ns = self._tick_wall_ns[-1:]
             status = DiagnosticStatus(name=f"{self.get_name()}: control", hardware_id="mit_manus")
             if fault is not None:
                 status.level = DiagnosticStatus.ERROR
@@ -320,9 +320,7 @@ class ManusDriverNode(Node):
                 "trigger": self.trigger,
                 "cycle_rate_hz": f"{cycles / period:.1f}" if period > 0 else "nan",
                 "saturated_cycles": str(saturated),
-                "timer_period_ms_p50_p99_max": (
-                    f"{np.percentile(ticks, 50):.3f} {np.percentile(ticks, 99):.3f} {ticks.max():.3f}"
-                    if ticks.size else "n/a"),
+                **self.timing.diagnostic_values(),  # the timer's cycles since the previous diagnostics
                 "saturated_cycles_total": str(ctl.saturated_cycles),
                 "faults_total": str(ctl.faults),
                 "tracking_error_m": f"{ctl.last_error:.6f}",

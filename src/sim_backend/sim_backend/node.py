@@ -34,7 +34,15 @@ from typing import Any
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point
-from grasp_common.ros import COMMAND_QOS, LATCHED_QOS, STATE_QOS, declare_from_yaml, ns_to_stamp, run_node, stamp_to_ns
+from grasp_common.ros import (
+    COMMAND_QOS,
+    LATCHED_QOS,
+    STREAM_WRITER_QOS,
+    declare_from_yaml,
+    ns_to_stamp,
+    run_node,
+    stamp_to_ns,
+)
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
@@ -125,10 +133,10 @@ class SimBackendNode(Node):
                                                     "clock", "diagnostics")}
         # A new subscriber of a state topic, or a new publisher of a command topic, gets the current
         # lockstep state again at once (the first publication is often lost before discovery).
-        self._state_pub = {s: self.create_publisher(JointState, topics[f"{s}_state"], STATE_QOS,
+        self._state_pub = {s: self.create_publisher(JointState, topics[f"{s}_state"], STREAM_WRITER_QOS,
                                                     event_callbacks=PublisherEventCallbacks(matched=self._on_matched))
                            for s in STREAMS}
-        self._clock_pub = self.create_publisher(ClockMsg, topics["clock"], STATE_QOS)
+        self._clock_pub = self.create_publisher(ClockMsg, topics["clock"], STREAM_WRITER_QOS)
         self._contacts_pub = self.create_publisher(ContactArray, "~/contacts", 10)
         self._markers_pub = self.create_publisher(MarkerArray, "~/scene_markers", LATCHED_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, topics["diagnostics"], 10)
