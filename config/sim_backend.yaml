@@ -13,6 +13,9 @@ sim_backend:
     physics_rate: 1000                # Hz, fixed integration step (must divide 1e9 ns exactly)
     clock_mode: lockstep              # lockstep | realtime
     state_rate: 500                   # Hz, lockstep: states + /clock published every physics_rate/state_rate steps
+    lockstep_clock_every: 1           # lockstep: /clock with every Nth state cycle only. The trial uses 5 (100 Hz of
+                                      # sim time): its drivers take their time from the states' stamps, and each
+                                      # /clock costs every sim-time node a callback. A timer-triggered driver needs 1.
     arm_state_rate: 500               # Hz, realtime: /manus/joint_states rate (a divisor of physics_rate)
     hand_state_rate: 500              # Hz, realtime: /dlr_hand/joint_states rate (a divisor of physics_rate)
     realtime_max_catchup_steps: 200   # realtime: when further behind the wall clock (steps), drop the backlog and warn

@@ -34,6 +34,8 @@ trial_executive:
     ready_timeout: 20.0              # wall s for every node, service and action server to come up
     plan_timeout: 10.0               # wall s for the plan
     drain_timeout: 2.0               # wall s, at most, for the recording to catch up with the grasp's result
+    lockstep_clock_every: 5          # lockstep: the backend's /clock with every 5th state cycle (100 Hz of sim time):
+                                     # the drivers take their time from the states; 13 % less wall time than 1
     phase_timeout_factor: 10.0       # a motion phase fails after factor x its sim duration in wall time
     phase_timeout_min: 20.0          # ... but never sooner than this, wall s
     command_gap_warning: 0.010       # s: a longer pause in a driver's commands during the motion is a report warning

@@ -138,6 +138,20 @@ def test_paused_lockstep_holds_sim_time_and_resumes(ros_context: Any, spin: Any)
     assert sim.sim.time_ns == held
 
 
+def test_lockstep_clock_every_nth_cycle(ros_context: Any, spin: Any) -> None:
+    sim = backend(ros_context, lockstep_clock_every=5)
+    probe = Probe(ros_context)
+    spin(sim, arm_pd(ros_context), hand_pd(ros_context), probe)
+    assert wait_for(lambda: sim.sim.time_ns >= 200 * MS, 20.0)
+    with probe.lock:
+        clock = sorted(set(probe.clock))
+        stamps = sorted({stamp_to_ns(m.header.stamp) for m in probe.hand})
+    assert all(t % (10 * MS) == 0 for t in clock) and len(clock) > 10   # 100 Hz of sim time
+    assert any(t % (10 * MS) for t in stamps)                            # states at 500 Hz
+    with pytest.raises(ValueError, match="lockstep_clock_every"):
+        backend(ros_context, lockstep_clock_every=0)
+
+
 def test_realtime_backend_cannot_be_paused(ros_context: Any) -> None:
     sim = backend(ros_context, clock_mode="realtime")
     try:

@@ -114,8 +114,10 @@ def _run(args: argparse.Namespace) -> int:
     settings = node_parameters("trial.yaml", "trial_executive")
     recorder = Recorder(output / "trial.mcap", deferred=True)
     run_info = {"mode": mode, "processes": bool(args.processes), "executor": args.executor}
+    # lockstep: /clock every Nth cycle only (the state-triggered drivers take their time from the states)
+    overrides = {"sim_backend": {"lockstep_clock_every": int(settings["lockstep_clock_every"])}} if mode == "lockstep" else {}
     bringup = Bringup(mode=mode, processes=args.processes, executor=args.executor, log_dir=output / "logs",
-                      log_level="warn" if args.quiet else None)
+                      log_level="warn" if args.quiet else None, overrides=overrides)
     holder: dict[str, TrialExecutive] = {}
 
     def make_executive(ctx: Any) -> TrialExecutive:

@@ -109,6 +109,9 @@ class SimBackendNode(Node):
             raise ValueError("paused: true needs clock_mode lockstep (real time cannot be held)")
         step_ns = self.sim.step_ns
         self._cycle_steps = self._steps_per(float(p["state_rate"]), "state_rate")
+        self._clock_every = int(p["lockstep_clock_every"])
+        if self._clock_every < 1:
+            raise ValueError(f"lockstep_clock_every must be an integer >= 1, got {self._clock_every}")
         self._pub_steps = {"arm": self._steps_per(float(p["arm_state_rate"]), "arm_state_rate"),
                            "hand": self._steps_per(float(p["hand_state_rate"]), "hand_state_rate")}
         wait_for = [str(s) for s in p["lockstep_wait_for"] if str(s)]
@@ -245,8 +248,9 @@ class SimBackendNode(Node):
             self._state_pub[s].publish(msg)
             self._last_published[s] = msg
             published[s] = stamp_to_ns(msg.header.stamp)
-        self._clock_msg.clock = ns_to_stamp(now)
-        self._clock_pub.publish(self._clock_msg)
+        if self.clock_mode != "lockstep" or self.cycles % self._clock_every == 0:
+            self._clock_msg.clock = ns_to_stamp(now)
+            self._clock_pub.publish(self._clock_msg)
         self._publish_side_outputs()
         return published
 
