@@ -34,7 +34,14 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from grasp_common.hand_model import load_hand
 from grasp_common.loop_timing import LoopTiming
-from grasp_common.ros import STATE_QOS, STREAM_WRITER_QOS, DeferredGoals, declare_from_yaml, ns_to_stamp, stamp_to_ns
+from grasp_common.ros import (
+    STATE_QOS,
+    STREAM_WRITER_QOS,
+    DeferredGoals,
+    declare_from_yaml,
+    ns_to_stamp,
+    stamp_to_ns,
+)
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
@@ -111,6 +118,7 @@ class DlrHandDriverNode(Node):
         # a timer in the subscription's group delays it). The controller is guarded by self._lock.
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._cmd_pub = self.create_publisher(JointState, str(p["command_topic"]), STREAM_WRITER_QOS)
+        self._command_msg = JointState(name=list(self._names))
         self._diag_pub = self.create_publisher(DiagnosticArray, str(p["diagnostics_topic"]), 10)
         # Timer mode: the callback stores the state for the next tick; state mode: it runs a cycle.
         self._state_sub = self.create_subscription(JointState, self._state_topic, self._on_state, STATE_QOS,
@@ -216,9 +224,8 @@ class DlrHandDriverNode(Node):
         self._cycles += 1
         if bool(np.any(cycle.saturated)):
             self._saturated_cycles += 1
-        cmd = JointState()
+        cmd = self._command_msg  # reused: names set once
         cmd.header.stamp = ns_to_stamp(stamp_ns)
-        cmd.name = self._names
         cmd.effort = cycle.effort.tolist()
         self._cmd_pub.publish(cmd)
         if cycle.outcome is not None:

@@ -218,6 +218,8 @@ class ArmModel:
         l1, l2 = self.links
         x = self.base[0] + l1 * np.cos(q1) + l2 * np.cos(q12)
         y = self.base[1] + l1 * np.sin(q1) + l2 * np.sin(q12)
+        if qa.ndim == 1:  # one configuration (every control cycle): the same numbers without np.stack
+            return np.array((x, y))
         return np.stack([x, y], axis=-1)
 
     def jacobian(self, q: ArrayLike) -> FloatArray:
@@ -226,6 +228,8 @@ class ArmModel:
         q1, q12 = qa[..., 0], qa[..., 0] + qa[..., 1]
         l1, l2 = self.links
         s1, c1, s12, c12 = np.sin(q1), np.cos(q1), np.sin(q12), np.cos(q12)
+        if qa.ndim == 1:  # one configuration: the same numbers without np.stack
+            return np.array(((-l1 * s1 - l2 * s12, -l2 * s12), (l1 * c1 + l2 * c12, l2 * c12)))
         row_x = np.stack([-l1 * s1 - l2 * s12, -l2 * s12], axis=-1)
         row_y = np.stack([l1 * c1 + l2 * c12, l2 * c12], axis=-1)
         return np.stack([row_x, row_y], axis=-2)
@@ -316,6 +320,9 @@ class ArmModel:
     def ee_to_cmc(self, p_ee: ArrayLike) -> FloatArray:
         """CMC (x, y, z) in W of the hand mounted on an end effector at ``p_ee`` (shape (..., 2))."""
         pa = np.asarray(p_ee, dtype=float)
+        if pa.ndim == 1:  # one point: the same numbers without np.full / np.concatenate
+            off = self.flange_offset
+            return np.array((pa[0] + off[0], pa[1] + off[1], self.cmc_height))
         xy = pa[..., :2] + np.asarray(self.flange_offset)
         z = np.full(xy.shape[:-1] + (1,), self.cmc_height)
         return np.concatenate([xy, z], axis=-1)

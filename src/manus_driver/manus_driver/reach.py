@@ -144,7 +144,7 @@ def state_problem(q: ArrayLike, qd: ArrayLike) -> str | None:
     qa, qda = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
     if qa.shape != (2,) or qda.shape != (2,):
         return f"joint state needs 2 positions and 2 velocities, got {qa.size} and {qda.size}"
-    if not (np.all(np.isfinite(qa)) and np.all(np.isfinite(qda))):
+    if not all(math.isfinite(v) for v in (qa[0], qa[1], qda[0], qda[1])):
         return f"joint state is not finite (position {qa.tolist()}, velocity {qda.tolist()})"
     return None
 
