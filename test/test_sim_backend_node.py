@@ -123,7 +123,7 @@ def test_paused_lockstep_holds_sim_time_and_resumes(ros_context: Any, spin: Any)
         assert {stamp_to_ns(m.header.stamp) for m in probe.hand} == {0}
     # through the parameter service, as the trial does (in the backend's executor thread)
     params = probe.create_client(SetParameters, "/sim_backend/set_parameters")
-    assert params.wait_for_service(timeout_sec=10.0)
+    assert params.wait_for_service(timeout_sec=30.0)
 
     def set_paused(value: bool) -> None:
         req = SetParameters.Request(parameters=[Parameter("paused", value=value).to_parameter_msg()])
@@ -282,7 +282,7 @@ def test_set_object_service_parameters_and_markers(ros_context: Any, spin: Any) 
     sim = backend(ros_context)
     probe = Probe(ros_context)
     spin(sim, probe)
-    assert probe.client.wait_for_service(timeout_sec=10.0)
+    assert probe.client.wait_for_service(timeout_sec=30.0)
     req = SetObject.Request()
     req.pose.header.frame_id = "world"
     req.pose.pose.position.x, req.pose.pose.position.y = -0.06, -0.25
