@@ -59,13 +59,19 @@ def _roundtrip_all(client_node: Node, run: Any) -> None:
         assert ac.wait_for_server(timeout_sec=30.0), f"action /echo/{name} never came up"
         for seed in SEEDS:
             goal = fill(t.Goal, random.Random(seed))
-            feedback: list[Any] = []
-            handle = wait_future(ac.send_goal_async(goal, feedback_callback=feedback.append), 10.0)
-            assert handle.accepted
-            result = wait_future(handle.get_result_async(), 10.0).result
             expected_seed = seed_of(goal)
-            assert result == fill(t.Result, expected_seed + 1), f"{name}: result differs"
-            assert wait_for(lambda fb=feedback: len(fb) >= 1, 5.0), f"{name}: no feedback"
+            # Feedback is a topic: right after start-up, the server's feedback writer may not have
+            # discovered this client's reader yet (DDS discovery is not symmetric), and the first
+            # goal's feedback is lost. The same goal is sent again then, at most 3 times in all.
+            feedback: list[Any] = []
+            for _attempt in range(3):
+                handle = wait_future(ac.send_goal_async(goal, feedback_callback=feedback.append), 10.0)
+                assert handle.accepted
+                result = wait_future(handle.get_result_async(), 10.0).result
+                assert result == fill(t.Result, expected_seed + 1), f"{name}: result differs"
+                if wait_for(lambda fb=feedback: len(fb) >= 1, 5.0):
+                    break
+            assert feedback, f"{name}: no feedback in 3 goals"
             assert feedback[0].feedback == fill(t.Feedback, expected_seed), f"{name}: feedback differs"
     for name, t in msgs.items():
         received: list[Any] = []
