@@ -126,6 +126,16 @@ class TrialExecutive(Node):
         self.reach_client = ThreadSafeActionClient(self, Reach, self.p["reach_action"], callback_group=group)
         self.grasp_client = ThreadSafeActionClient(self, Grasp, self.p["grasp_action"], callback_group=group)
         self.events_pub = self.create_publisher(String, self.p["events_topic"], 10)
+        self._arm_topic = next((e.partition(":")[0] for e in self.p["record_topics"] if "/manus/joint_states" in e),
+                               "/manus/joint_states")
+        self._hand_topic = next((e.partition(":")[0] for e in self.p["record_topics"]
+                                 if "/dlr_hand/joint_states" in e), "/dlr_hand/joint_states")
+        # Latest stamp recorded per joint stream (states and commands): readiness (each driver's first
+        # command: it has joint states of its own) and the recording's catching up with the trial's end.
+        self._stream_stamps: dict[str, int] = {}
+        recorded = {e.partition(":")[0] for e in self.p["record_topics"]}
+        self._commands_awaited = recorded & set(COMMAND_TOPICS)
+        self._streams_awaited = self._commands_awaited | (recorded & {self._arm_topic, self._hand_topic})
         self._subs = []
         for entry in self.p["record_topics"]:
             topic, _, type_name = entry.partition(":")
@@ -133,18 +143,6 @@ class TrialExecutive(Node):
             qos = QoSProfile(depth=int(self.p["record_depth"]), reliability=ReliabilityPolicy.RELIABLE)
             self._subs.append(self.create_subscription(cls, topic, self._recorder_cb(topic, type_name), qos,
                                                        raw=True, callback_group=group))
-        self._arm_topic = next((e.partition(":")[0] for e in self.p["record_topics"] if "/manus/joint_states" in e),
-                               "/manus/joint_states")
-        self._hand_topic = next((e.partition(":")[0] for e in self.p["record_topics"]
-                                 if "/dlr_hand/joint_states" in e), "/dlr_hand/joint_states")
-        self._have_arm = False
-        self._have_hand = False
-        # Latest stamp recorded per joint stream (states and commands): readiness (each driver's first
-        # command: it has joint states of its own) and the recording's catching up with the trial's end.
-        self._stream_stamps: dict[str, int] = {}
-        recorded = {e.partition(":")[0] for e in self.p["record_topics"]}
-        self._commands_awaited = recorded & set(COMMAND_TOPICS)
-        self._streams_awaited = self._commands_awaited | (recorded & {self._arm_topic, self._hand_topic})
         self.end_ns: int | None = None  # the trial's end (trial time), once known
         # Wall-clock measure of the motion phases (reach start to grasp result), for the benchmark.
         self.motion_start_ns: int | None = None
@@ -155,9 +153,8 @@ class TrialExecutive(Node):
     def _recorder_cb(self, topic: str, type_name: str) -> Any:
         stamped = type_name in _STAMPED_TYPES
         is_clock = type_name == "rosgraph_msgs/msg/Clock"
-        is_arm = topic == "/manus/joint_states"
-        is_hand = topic == "/dlr_hand/joint_states"
-        is_stream = topic in COMMAND_TOPICS or is_arm or is_hand
+        is_arm = topic == self._arm_topic
+        is_stream = topic in self._streams_awaited
 
         def cb(data: bytes) -> None:
             stamp = _stamp_of(data) if stamped else None
@@ -166,11 +163,7 @@ class TrialExecutive(Node):
                 if self.motion_start_wall is None and self.motion_start_ns is not None and stamp >= self.motion_start_ns:
                     self.motion_start_wall = time.monotonic()
             if is_arm:
-                self._have_arm = True
                 self._arm_raw = data
-            elif is_hand:
-                self._have_hand = True
-                self._hand_raw = data
             if is_stream and stamp is not None:
                 self._stream_stamps[topic] = stamp
             if self.recorder is not None:
@@ -186,7 +179,7 @@ class TrialExecutive(Node):
 
     def have_states(self) -> bool:
         """Whether both joint-state streams have been seen."""
-        return self._have_arm and self._have_hand
+        return {self._arm_topic, self._hand_topic} <= self._stream_stamps.keys()
 
     def drivers_commanding(self) -> bool:
         """Whether both drivers have published a command (so both have joint states of their own:

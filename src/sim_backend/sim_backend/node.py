@@ -74,6 +74,12 @@ RUNTIME_PARAMS = frozenset({
 _THROTTLE = 2.0  # s between repeated warnings of one kind
 
 
+def _check_paused(paused: bool, clock_mode: str) -> None:
+    """ValueError unless ``paused`` fits ``clock_mode`` (only lockstep time can be held)."""
+    if paused and clock_mode != "lockstep":
+        raise ValueError("paused: true needs clock_mode lockstep (real time cannot be held)")
+
+
 def _fault_settings(p: dict[str, Any], stream: str) -> FaultSettings:
     delay = float(p[f"fault_delay_{stream}_state"])
     if not (math.isfinite(delay) and 0.0 <= delay <= 10.0):
@@ -105,8 +111,7 @@ class SimBackendNode(Node):
         if self.clock_mode not in ("lockstep", "realtime"):
             raise ValueError(f"clock_mode must be 'lockstep' or 'realtime', got {self.clock_mode!r}")
         self._paused = bool(p["paused"])
-        if self._paused and self.clock_mode != "lockstep":
-            raise ValueError("paused: true needs clock_mode lockstep (real time cannot be held)")
+        _check_paused(self._paused, self.clock_mode)
         step_ns = self.sim.step_ns
         self._cycle_steps = self._steps_per(float(p["state_rate"]), "state_rate")
         self._clock_every = int(p["lockstep_clock_every"])
@@ -333,13 +338,16 @@ class SimBackendNode(Node):
             self._idle_timer.reset()
 
     def _advance(self) -> None:
+        """Integrate one lockstep cycle and publish its states; nothing while paused."""
+        if self._paused:
+            return
         now = self.sim.time_ns
         self.sim.step(self._cycle_steps, self.commands["arm"].torque(now), self.commands["hand"].torque(now))
         self._publish_cycle()
 
     def _on_idle(self) -> None:
         """Lockstep with nobody to wait for: advance at the wall clock's pace."""
-        if not self.gate.awaited and not self._paused:
+        if not self.gate.awaited:
             self._advance()
 
     def _republish(self) -> None:
@@ -422,7 +430,7 @@ class SimBackendNode(Node):
             error = buffer.offer(msg.name, msg.effort, stamp, self.sim.time_ns)
             if error is not None:
                 self._warn(f"malformed {stream}", f"ignored a malformed command on {topic}: {error}")
-            if lockstep and gate.answer(stream, stamp) and gate.ready and not self._paused:
+            if lockstep and gate.answer(stream, stamp) and gate.ready:
                 self._advance()
 
         return callback
@@ -472,8 +480,7 @@ class SimBackendNode(Node):
             timeout_to_ns(float(merged["command_timeout"]), "command_timeout")
             timeout_to_ns(float(merged["lockstep_resend_timeout"]), "lockstep_resend_timeout")
             int(merged["fault_noise_seed"])
-            if bool(merged["paused"]) and self.clock_mode != "lockstep":
-                raise ValueError("paused: true needs clock_mode lockstep (real time cannot be held)")
+            _check_paused(bool(merged["paused"]), self.clock_mode)
         except (ValueError, TypeError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
