@@ -140,6 +140,26 @@ def test_unreachable_object_fails_in_planning(tmp_path: Path) -> None:
     assert report["failed_phase"] == "plan" and report["status"] == "failed"
 
 
+def test_a_node_refusing_its_parameters_fails_the_ready_phase(tmp_path: Path) -> None:
+    import os
+    import shutil
+
+    from grasp_common.config import config_dir
+
+    cfg = tmp_path / "config"
+    shutil.copytree(config_dir(), cfg)
+    trial_yaml = cfg / "trial.yaml"
+    text = trial_yaml.read_text()
+    assert "lockstep_clock_every: 5" in text
+    trial_yaml.write_text(text.replace("lockstep_clock_every: 5", "lockstep_clock_every: 0"))
+    res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "--case", "A", "--output",
+                          str(tmp_path / "out"), "--no-plots", "--quiet"], capture_output=True, text=True,
+                         timeout=180, env=dict(os.environ, GRASP_CONFIG_DIR=str(cfg)))
+    assert res.returncode == 1, res.stdout + res.stderr
+    assert "FAILED in phase 'ready': a node could not start: lockstep_clock_every" in res.stderr
+    assert "Traceback" not in res.stderr
+
+
 def test_bad_arguments_exit_2(tmp_path: Path) -> None:
     assert main(["--case", "nope", "--output", str(tmp_path)]) == 2
     assert main(["--bogus-flag"]) == 2

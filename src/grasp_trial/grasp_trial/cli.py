@@ -132,7 +132,10 @@ def _run(args: argparse.Namespace) -> int:
     try:
         say(f"[start] trial {trial.name} ({mode}{', one process per node' if args.processes else ''}); "
             f"output {output}")
-        bringup.start([make_executive])
+        try:
+            bringup.start([make_executive])
+        except (ValueError, ConfigError) as exc:  # a node refused its parameters (config/, --ros-args)
+            raise TrialFailure("ready", f"a node could not start: {exc}") from exc
         exe = holder["x"]
         deadline = time.monotonic() + settings["ready_timeout"]
         failed_phase = "ready"
