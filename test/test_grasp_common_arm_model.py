@@ -173,3 +173,16 @@ def test_cmc_margin_is_negative_exactly_when_cmc_problem_has_one() -> None:
         assert (arm.cmc_margin(c) < 0.0) == (arm.cmc_problem(c) is not None)
     inside = arm.ee_to_cmc(np.array([0.0, 0.0]))
     assert arm.cmc_margin(inside) == pytest.approx(0.2)      # the workspace centre: 0.2 m from each edge
+
+
+def test_single_configuration_paths_equal_the_vectorized_ones_exactly() -> None:
+    """fk / jacobian / ee_to_cmc take a one-point fast path (every control cycle); same numbers."""
+    arm = load_arm()
+    rng = np.random.default_rng(7)
+    q = rng.uniform(-2.5, 2.5, size=(200, 2))
+    fk, jac, cmc = arm.fk(q), arm.jacobian(q), arm.ee_to_cmc(arm.fk(q))
+    for i in range(q.shape[0]):
+        np.testing.assert_array_equal(arm.fk(q[i]), fk[i])
+        np.testing.assert_array_equal(arm.jacobian(q[i]), jac[i])
+        np.testing.assert_array_equal(arm.ee_to_cmc(fk[i]), cmc[i])
+    assert arm.fk(q[0]).shape == (2,) and arm.jacobian(q[0]).shape == (2, 2) and arm.ee_to_cmc(fk[0]).shape == (3,)
