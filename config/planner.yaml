@@ -30,6 +30,11 @@ grasp_planner:
       nm_xatol: 1.0e-9                   # Nelder-Mead (method nelder-mead) tolerances
       nm_fatol: 1.0e-12
       chunk_points: 8192                 # batches run in chunks of ~this many grid points (speed only)
+      # A single plan with alpha fixed walks the d grid down from a table of the grid minima of
+      # start_table x start_table sample objects (radius, alpha) instead of evaluating all of it
+      # (0: always the whole grid; else >= 2). Speed only: the whole grid is still evaluated below the
+      # smallest sampled radius and where a nearby sample's profile has more than one local minimum.
+      start_table: 12
     # -- the node (service, markers, request checks) ----------------------------------------------
     service_name: ~/plan_grasp           # grasp_interfaces/srv/PlanGrasp (read-only at run time)
     marker_topic: ~/plan_markers         # visualization_msgs/MarkerArray of the last plan, transient local (read-only)

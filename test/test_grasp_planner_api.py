@@ -41,9 +41,23 @@ def test_plan_has_every_field() -> None:
     assert any("penetrate" in w for w in p.warnings)
     assert p.orientation_xyzw.shape == (4,) and np.allclose(matrix_from_quat(p.orientation_xyzw), p.R_WH)
     assert np.allclose(p.R_WH, HAND.R_WH)
-    assert p.iterations >= 1 and p.evaluations > CFG.solver.grid_d and p.solve_time > 0
+    # The start table's guess, its two grid neighbours, any descent steps, then 3 per stencil.
+    assert p.iterations >= 1 and p.evaluations >= 3 + 3 * p.iterations and p.solve_time > 0
     assert p.limits_enforced is False and p.limit_violations == []
     assert p.alpha_mode == "fixed" and p.objective_fingers == ("index", "middle", "ring", "little")
+
+
+def test_plans_built_field_by_field_have_every_field() -> None:
+    # The single path and BatchPlan.plan fill the frozen dataclasses' __dict__ directly (planner._new).
+    from dataclasses import fields
+
+    from grasp_planner.planner import FingerPlan, GraspPlan
+
+    for p in (plan_grasp(HAND, CENTER, UP, 0.0224), plan_batch(HAND, CENTER, UP, 0.0224).plan(0),
+              plan_grasp(HAND, CENTER, UP, 0.0224, alpha_mode="free")):
+        assert set(vars(p)) == {f.name for f in fields(GraspPlan)}
+        for fp in p.fingers.values():
+            assert set(vars(fp)) == {f.name for f in fields(FingerPlan)}
 
 
 def test_defaults_come_from_planner_yaml() -> None:
@@ -132,6 +146,48 @@ def test_nelder_mead_reaches_the_same_optimum() -> None:
             assert abs(a.objective - b.objective) < 1e-9
             assert a.objective <= b.objective + 1e-12
             assert abs(a.d - b.d) < 1e-5
+
+
+@pytest.mark.parametrize("fingers, bound_deg", [
+    (("index", "middle", "ring", "little"), 30.0), (("little",), 30.0), (("index",), 68.0),
+    (("index", "middle", "ring", "little"), 86.0),
+])
+def test_the_start_table_changes_the_speed_not_the_plan(fingers: tuple[str, ...], bound_deg: float) -> None:
+    # Radii over the whole range, alphas over the bounds: every plan equals the whole grid's, also
+    # where the d profile has two local minima (small radii, large alphas: there the table is not used).
+    whole = replace(CFG.solver, start_table=0)
+    bounds = (-math.radians(bound_deg), math.radians(bound_deg))
+    rng = np.random.default_rng(21)
+    n, used = 300, 0
+    for r, a in zip(rng.uniform(5e-4, max_radius(HAND), n), rng.uniform(*bounds, n), strict=True):
+        axis = HAND.R_WH @ np.array([0.0, math.cos(a), math.sin(a)])
+        kw = {"alpha_mode": "fixed", "fingers": fingers, "alpha_bounds": bounds}
+        try:
+            p = plan_grasp(HAND, CENTER, axis, r, **kw)
+        except E.PlanningError as exc:
+            with pytest.raises(type(exc)):
+                plan_grasp(HAND, CENTER, axis, r, solver=whole, **kw)
+            continue
+        q = plan_grasp(HAND, CENTER, axis, r, solver=whole, **kw)
+        assert abs(p.d - q.d) < 1e-11 and abs(p.objective - q.objective) < 1e-14
+        assert np.allclose(p.joint_positions(), q.joint_positions(), rtol=0, atol=1e-9)
+        assert q.evaluations > CFG.solver.grid_d
+        used += p.evaluations < CFG.solver.grid_d
+        if r < max_radius(HAND) / CFG.solver.start_table:  # below the smallest sampled radius
+            assert p.evaluations > CFG.solver.grid_d
+    assert used >= 0.3 * n
+
+
+def test_two_valleys_between_unimodal_samples_keep_the_whole_grid() -> None:
+    # Index finger alone, alpha 55.8 deg, r 15 mm: a flat d profile with two local minima 6 um of f
+    # apart, inside a cell of the start table whose four corner profiles each have a single minimum
+    # (at grid points 13 to 17). Walking down from a corner's minimum would end in the wrong valley.
+    bounds, a, r = (-1.2, 1.2), 0.9747315729778021, 0.014991816587560955
+    axis = HAND.R_WH @ np.array([0.0, math.cos(a), math.sin(a)])
+    kw = {"alpha_mode": "fixed", "fingers": ("index",), "alpha_bounds": bounds}
+    p = plan_grasp(HAND, CENTER, axis, r, **kw)
+    q = plan_grasp(HAND, CENTER, axis, r, solver=replace(CFG.solver, start_table=0), **kw)
+    assert p.evaluations > CFG.solver.grid_d and abs(p.d - q.d) < 1e-11
 
 
 def test_batch_equals_single() -> None:

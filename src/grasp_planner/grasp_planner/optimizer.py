@@ -14,6 +14,11 @@ stencil at once. Infeasible points are ``+inf`` (an extreme barrier): the method
   (the objective is flat in alpha, so a single local start is not enough: erratum 7).
 - :func:`minimize_nelder_mead`: the paper's method (fminsearch), scipy's Nelder-Mead from the best
   grid points, one problem at a time; slower, kept for comparison and as a cross-check.
+- :func:`minimize_1d_one` and :func:`minimize_2d_one`: :func:`minimize_1d` and :func:`minimize_2d`
+  for one problem in Python scalars (a single plan: a few dozen points, where numpy's per-call
+  overhead would dominate). :func:`minimize_1d_descent` is :func:`minimize_1d_one` for a grid
+  profile with a single local minimum: it walks the grid down from a guess (the planner's table
+  of sample objects) instead of evaluating all of it, and ends in the same start.
 
 Both Newton methods take their first step from the grid's own differences (the grid parabola's
 vertex); if that step is rejected they sample the start itself for local derivatives. A Newton
@@ -63,6 +68,13 @@ class SolverOptions:
     chunk_points : int
         Batches are solved in chunks of about this many grid points per vectorized call (the
         temporaries then stay in the CPU cache); it changes speed, not results.
+    start_table : int
+        A single plan with alpha fixed finds the grid's minimum by :func:`minimize_1d_descent`
+        from a table of the grid minima of ``start_table`` x ``start_table`` sample objects over
+        radius and alpha, instead of evaluating the whole grid; 0 always evaluates the whole grid.
+        It changes speed, not results: the whole grid is still evaluated below the smallest
+        sampled radius and in every cell of the table with a corner whose profile has more than one
+        local minimum.
     """
 
     grid_d: int
@@ -77,11 +89,14 @@ class SolverOptions:
     nm_xatol: float
     nm_fatol: float
     chunk_points: int
+    start_table: int
 
     def __post_init__(self) -> None:
-        if self.grid_d < 3 or self.grid_alpha < 1 or self.n_starts < 1 or self.max_iter < 1 or self.chunk_points < 1:
+        if (self.grid_d < 3 or self.grid_alpha < 1 or self.n_starts < 1 or self.max_iter < 1 or self.chunk_points < 1
+                or not (self.start_table == 0 or self.start_table >= 2)):
             raise ValueError(
-                "solver options: grid_d >= 3, grid_alpha >= 1, n_starts >= 1, max_iter >= 1 and chunk_points >= 1 are required"
+                "solver options: grid_d >= 3, grid_alpha >= 1, n_starts >= 1, max_iter >= 1, chunk_points >= 1 and "
+                "start_table 0 or >= 2 are required"
             )
         for name in ("fd_step_d", "fd_step_alpha", "xtol_d", "xtol_alpha", "nm_xatol", "nm_fatol"):
             v = getattr(self, name)
@@ -536,6 +551,19 @@ def _local_minima(F: list[float]) -> list[int]:
     return mins
 
 
+def unimodal_minimum(F: list[float]) -> int | None:
+    """The index of a grid profile's only local minimum (as :func:`minimize_1d_one` finds them),
+    None if it has none or several, or ties with a neighbour (the profiles for which
+    :func:`minimize_1d_descent` equals :func:`minimize_1d_one` from any start)."""
+    mins = _local_minima(F)
+    if len(mins) != 1:
+        return None
+    j = mins[0]
+    if (j > 0 and F[j - 1] == F[j]) or (j < len(F) - 1 and F[j + 1] == F[j]):
+        return None
+    return j
+
+
 def minimize_1d_one(
     fun: Callable[[list[float]], list[float]], X: list[float], F: list[float], lo: float, hi: float, *,
     n_starts: int, step: float, xtol: float, max_iter: int,
@@ -551,66 +579,125 @@ def minimize_1d_one(
     mins = _local_minima(F)
     mins.sort(key=F.__getitem__)
     idx = mins[:k] + [mins[0] if mins else 0] * (k - min(k, len(mins)))
+    nbrs = [(F[j - 1] if j > 0 else _INF, F[j], F[j + 1] if j < n - 1 else _INF) for j in idx]
+    return _refine_1d_one(fun, X, idx, nbrs, len(mins), lo, hi, step, xtol, max_iter, n)
+
+
+def minimize_1d_descent(
+    fun: Callable[[list[float]], list[float]], X: list[float], j0: int, lo: float, hi: float, *,
+    n_starts: int, step: float, xtol: float, max_iter: int,
+) -> ScalarMinimum | None:
+    """:func:`minimize_1d_one` for a grid profile with a single local minimum, found by descent from ``j0``.
+
+    Instead of the whole grid ``X = grid_1d(lo, hi, n)`` it evaluates ``X[j0]`` and its neighbours,
+    then walks the grid downhill one point at a time to a local minimum. When the profile's only
+    local minimum (in :func:`_local_minima`'s sense) is that one, the refinement starts from the
+    same point with the same neighbour values as :func:`minimize_1d_one`'s, and the result is the
+    same; ``evaluations`` counts only the points evaluated. Returns None, so that the caller
+    evaluates the whole grid, when the walk meets an infeasible point or a point above both of its
+    neighbours (a local maximum), or ends in a tie with a neighbour.
+    """
+    n = len(X)
+    if n < 3:
+        return None
+    j = min(max(j0, 1), n - 2)
+    fl, f, fr = fun([X[j - 1], X[j], X[j + 1]])
+    evals = 3
+    while True:
+        if not (-_INF < fl < _INF and -_INF < f < _INF and -_INF < fr < _INF):
+            return None  # infeasible: the grid may have several feasible pieces
+        if fl < f:
+            if fr < f:
+                return None  # a local maximum: more than one local minimum
+            if j == 1:  # the grid's first point, below its neighbour: a minimum
+                j, fl, f, fr = 0, _INF, fl, f
+                break
+            j, fr, f = j - 1, f, fl
+            fl = fun([X[j - 1]])[0]
+        elif fr < f:
+            if j == n - 2:  # the grid's last point
+                j, fl, f, fr = n - 1, f, fr, _INF
+                break
+            j, fl, f = j + 1, f, fr
+            fr = fun([X[j + 1]])[0]
+        else:
+            break
+        evals += 1
+    if f == fl or f == fr:
+        return None  # a tie: the whole grid would list two adjacent local minima
+    k = min(n_starts, n)
+    return _refine_1d_one(fun, X, [j] * k, [(fl, f, fr)] * k, 1, lo, hi, step, xtol, max_iter, evals)
+
+
+def _refine_1d_one(
+    fun: Callable[[list[float]], list[float]], X: list[float], idx: list[int],
+    nbrs: list[tuple[float, float, float]], n_genuine: int, lo: float, hi: float, step: float, xtol: float,
+    max_iter: int, evals: int,
+) -> ScalarMinimum:
+    """:func:`minimize_1d_one`'s Newton refinement of the grid starts ``idx`` (the first ``n_genuine``
+    of them, at least one, are refined; the others only compete with their grid values), given each
+    start's grid values ``(left neighbour, start, right neighbour)`` (inf beyond the grid's ends) and
+    the evaluations made so far.
+
+    The starts are refined one after the other (:func:`minimize_1d` refines them side by side:
+    the same steps, since they are independent); ``iterations`` is the largest start's count.
+    """
+    n = len(X)
     dx = max((hi - lo) / max(n - 1, 1), 1e-300)
     h = min(step, 0.25 * dx)
-    evals = n
     iters = 0
-    xs = [X[j] for j in idx]
-    fxs = [F[j] for j in idx]
-    blos = [X[max(j - 1, 0)] for j in idx]
-    bhis = [X[min(j + 1, n - 1)] for j in idx]
-    gs, Hs = [], []
-    for j in idx:
-        g, H = _derivs_one(F[j - 1] if j > 0 else _INF, F[j], F[j + 1] if j < n - 1 else _INF, dx)
-        gs.append(g)
-        Hs.append(H)
-    coarse = [True] * k
-    resample = [not _fin(g) for g in gs]
-    cs = [0.0] * k
-    live = [i for i in range(k) if _fin(fxs[i]) and (i == 0 or i < len(mins))]  # the starts being refined
-    for _ in range(max_iter):
-        still = []
-        for i in live:
-            x, g, H, blo, bhi = xs[i], gs[i], Hs[i], blos[i], bhis[i]
-            s = -_div(g, H)
-            c = x + s
-            good = H > 0.0 and blo < c < bhi
-            if not good:
-                c = 0.5 * (x + (bhi if g < 0.0 else blo))
-            resample[i] = resample[i] and coarse[i]
-            if resample[i]:
-                c = x
-            if not coarse[i] and good and abs(s) <= h:  # the last, unevaluated step
-                xs[i] = c
-                fxs[i] = fxs[i] + 0.5 * g * s
-            elif coarse[i] or (abs(c - x) >= xtol and bhi - blo >= xtol and _fin(g)):
-                cs[i] = c
-                still.append(i)
-        live = still
-        if not live:
-            break
-        pts: list[float] = []
-        for i in live:
-            c = cs[i]
-            pts += (c - h, c, c + h)
-        S = fun(pts)
-        for m, i in enumerate(live):
-            fm, c0, fp = S[3 * m], S[3 * m + 1], S[3 * m + 2]
-            c, x = cs[i], xs[i]
-            gc, Hc = _derivs_one(fm, c0, fp, h)
-            better = c0 <= fxs[i] or resample[i]
-            if (not better and c > x) or (better and gc > 0.0):
-                bhis[i] = c
-            if (not better and c < x) or (better and gc < 0.0):
-                blos[i] = c
-            if better:
-                xs[i], fxs[i], gs[i], Hs[i] = c, c0, gc, Hc
-                coarse[i] = False
-            resample[i] = not better
-        evals += 3 * len(live)
-        iters += 1
+    xs, fxs = [], []
+    for i, (j, (fm, f0, fp)) in enumerate(zip(idx, nbrs, strict=True)):
+        x = X[j]
+        if -_INF < f0 < _INF and (i == 0 or i < n_genuine):
+            x, f0, it = _refine_start(fun, x, fm, f0, fp, X[max(j - 1, 0)], X[min(j + 1, n - 1)], dx, h, xtol,
+                                      max_iter)
+            iters = max(iters, it)
+            evals += 3 * it
+        xs.append(x)
+        fxs.append(f0)
     j = _argmin(fxs)
     return ScalarMinimum(xs[j], _NAN, fxs[j], iters, evals)
+
+
+def _refine_start(
+    fun: Callable[[list[float]], list[float]], x: float, fm: float, f0: float, fp: float, blo: float, bhi: float,
+    dx: float, h: float, xtol: float, max_iter: int,
+) -> tuple[float, float, int]:
+    """One grid start's safeguarded Newton iteration (:func:`minimize_1d`'s, for one start): from
+    ``x`` with grid values ``fm, f0, fp`` (spacing ``dx``) inside the bracket ``[blo, bhi]``; returns
+    the point, its value and the number of stencils evaluated."""
+    g, H = _derivs_one(fm, f0, fp, dx)
+    fx = f0
+    coarse = True  # x's derivatives still come from the grid
+    resample = not _fin(g)  # evaluate x itself next (a coarse step was rejected, or no slope)
+    iters = 0
+    for _ in range(max_iter):
+        s = -_div(g, H)
+        c = x + s
+        good = H > 0.0 and blo < c < bhi
+        if not good:
+            c = 0.5 * (x + (bhi if g < 0.0 else blo))
+        resample = resample and coarse
+        if resample:
+            c = x
+        if not coarse and good and abs(s) <= h:  # the last, unevaluated step
+            return c, fx + 0.5 * g * s, iters
+        if not (coarse or (abs(c - x) >= xtol and bhi - blo >= xtol and _fin(g))):
+            break
+        fm, c0, fp = fun([c - h, c, c + h])
+        gc, Hc = _derivs_one(fm, c0, fp, h)
+        better = c0 <= fx or resample
+        if (not better and c > x) or (better and gc > 0.0):
+            bhi = c
+        if (not better and c < x) or (better and gc < 0.0):
+            blo = c
+        if better:
+            x, fx, g, H = c, c0, gc, Hc
+            coarse = False
+        resample = not better
+        iters += 1
+    return x, fx, iters
 
 
 def _minn(a: float, b: float) -> float:

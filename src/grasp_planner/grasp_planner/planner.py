@@ -54,10 +54,12 @@ from grasp_planner.optimizer import (
     grid_1d,
     grid_2d,
     minimize_1d,
+    minimize_1d_descent,
     minimize_1d_one,
     minimize_2d,
     minimize_2d_one,
     minimize_nelder_mead,
+    unimodal_minimum,
 )
 from grasp_planner.settings import ALPHA_MODES, PlannerConfig, default_planner_config, file_version
 from grasp_planner.wrapping import (
@@ -324,7 +326,7 @@ def _new(cls: type[_T], values: dict[str, Any]) -> _T:
     """``cls(**values)`` for the plain frozen dataclasses FingerPlan and GraspPlan, ~6x faster:
     their generated ``__init__`` only stores each field (via ``object.__setattr__``), so the
     instance's ``__dict__`` is filled directly. ``values`` must name every field (checked by
-    test_grasp_planner_speed_equivalence.py)."""
+    test_grasp_planner_api.py::test_plans_built_field_by_field_have_every_field)."""
     obj = object.__new__(cls)
     obj.__dict__.update(values)
     return obj
@@ -779,7 +781,10 @@ def plan_grasp(
     The same plan as ``plan_batch(...).plan(0)`` (equal within a few units in the last place):
     the Newton method without enforced limits runs a single-object path (Python scalars and a
     few numpy calls, the same grid, starts and iterations); everything else, and every request
-    that raises, goes through :func:`plan_batch`.
+    that raises, goes through :func:`plan_batch`. With alpha fixed, that path finds the grid's
+    minimum by walking down the grid from a table of sample objects' minima
+    (:attr:`SolverOptions.start_table`) where the grid has a single local minimum, so its
+    ``evaluations`` count only the points it evaluated (typically 6 instead of 44).
 
     Raises
     ------
@@ -852,6 +857,54 @@ def _single(hand: HandModel, fingers: tuple[str, ...], grid_d: int, limit_tolera
     )
 
 
+@dataclass(frozen=True, eq=False)
+class _StartTable:
+    """The d grid's minimum (its index) for sample objects: radii ``r_max i / n`` (i = 1..n) and alphas
+    ``linspace(a_lo, a_hi, n)`` (see :attr:`SolverOptions.start_table`).
+
+    A cell of four neighbouring samples is usable when each corner's profile has a single local
+    minimum and the corners' minima lie at most one grid step apart: a flat profile, or one whose
+    minimum jumps between two valleys, can have two local minima between unimodal samples.
+    """
+
+    r_max: float
+    a_lo: float
+    a_hi: float
+    j: tuple[tuple[int, ...], ...]  # [radius][alpha]; -1: no single local minimum
+    usable: tuple[tuple[bool, ...], ...]  # [radius cell][alpha cell]
+
+    def guess(self, r: float, alpha: float) -> int | None:
+        """The grid index of the minimum of the sample object nearest to ``(r, alpha)``; None (evaluate
+        the whole grid) below the smallest sampled radius and in a cell that is not usable."""
+        n = len(self.j)
+        u = r * n / self.r_max - 1.0  # the radius in sample steps from the first sample
+        if not u >= 0.0:
+            return None
+        v = (alpha - self.a_lo) / (self.a_hi - self.a_lo) * (n - 1) if self.a_hi > self.a_lo else 0.0
+        i = min(int(u), n - 2)
+        k = min(max(int(v), 0), n - 2)
+        if not self.usable[i][k]:
+            return None
+        return self.j[i + 1 if u - i > 0.5 else i][k + 1 if v - k > 0.5 else k]
+
+
+@lru_cache(maxsize=16)
+def _start_table(ctx: _Single, a_lo: float, a_hi: float, n: int) -> _StartTable:
+    """The :class:`_StartTable` of ``n`` x ``n`` sample objects for ``ctx``'s hand and fingers."""
+    alphas = np.linspace(a_lo, a_hi, n).tolist()
+    j = [[unimodal_minimum(FixedAlphaObjective(ctx.K, a, ctx.r_max * i / n).values(ctx.Xc).tolist())
+          for a in alphas] for i in range(1, n + 1)]
+    usable = []
+    for i in range(n - 1):
+        row = []
+        for k in range(n - 1):
+            corners = [c for c in (j[i][k], j[i][k + 1], j[i + 1][k], j[i + 1][k + 1]) if c is not None]
+            row.append(len(corners) == 4 and max(corners) - min(corners) <= 1)
+        usable.append(tuple(row))
+    return _StartTable(ctx.r_max, a_lo, a_hi, tuple(tuple(-1 if c is None else c for c in row) for row in j),
+                       tuple(usable))
+
+
 @lru_cache(maxsize=16)
 def _grid_2d(
     K: PointKernel, d_lo: float, d_hi: float, a_lo: float, a_hi: float, n_d: int, n_a: int
@@ -908,19 +961,22 @@ def _plan_one(
 
     d_lo, d_hi = hdat.d_range
     K = ctx.K
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        if mode == "fixed":
-            obj = FixedAlphaObjective(K, alpha_obj, r)
-            m = minimize_1d_one(obj, ctx.X, obj.values(ctx.Xc).tolist(), d_lo, d_hi, n_starts=s.n_starts,
-                                step=s.fd_step_d, xtol=s.xtol_d, max_iter=s.max_iter)
-            d, alpha = m.x, alpha_obj
-        else:
-            D, A, terms = _grid_2d(K, d_lo, d_hi, bounds[0], bounds[1], s.grid_d, s.grid_alpha)
-            obj2 = FreeAlphaObjective(K, r)
-            m = minimize_2d_one(obj2, D, A, obj2.grid(terms), d_lo, d_hi, bounds[0], bounds[1], n_d=s.grid_d,
-                                n_a=s.grid_alpha, n_starts=s.n_starts, step_d=s.fd_step_d, step_a=s.fd_step_alpha,
-                                xtol_d=s.xtol_d, xtol_a=s.xtol_alpha, max_iter=s.max_iter)
-            d, alpha = m.x, m.alpha
+    if mode == "fixed":
+        obj = FixedAlphaObjective(K, alpha_obj, r)
+        j0 = _start_table(ctx, bounds[0], bounds[1], s.start_table).guess(r, alpha_obj) if s.start_table else None
+        m1 = None if j0 is None else minimize_1d_descent(
+            obj, ctx.X, j0, d_lo, d_hi, n_starts=s.n_starts, step=s.fd_step_d, xtol=s.xtol_d, max_iter=s.max_iter)
+        m = m1 if m1 is not None else minimize_1d_one(
+            obj, ctx.X, obj.values(ctx.Xc).tolist(), d_lo, d_hi, n_starts=s.n_starts, step=s.fd_step_d,
+            xtol=s.xtol_d, max_iter=s.max_iter)
+        d, alpha = m.x, alpha_obj
+    else:
+        D, A, terms = _grid_2d(K, d_lo, d_hi, bounds[0], bounds[1], s.grid_d, s.grid_alpha)
+        obj2 = FreeAlphaObjective(K, r)
+        m = minimize_2d_one(obj2, D, A, obj2.grid(terms), d_lo, d_hi, bounds[0], bounds[1], n_d=s.grid_d,
+                            n_a=s.grid_alpha, n_starts=s.n_starts, step_d=s.fd_step_d, step_a=s.fd_step_alpha,
+                            xtol_d=s.xtol_d, xtol_a=s.xtol_alpha, max_iter=s.max_iter)
+        d, alpha = m.x, m.alpha
     if not isfinite(m.f):
         return None
     w = wrap_point(ctx.p, d, alpha, r)

@@ -328,10 +328,11 @@ def _kernel_core(
     ``ac1``, ``ac2``: ``2 a_k cos a cos rho`` (real or complex; all broadcast against (F, m)).
     """
     t = K.p.t
-    D, q = _kernel_step(K, q, r + t[1], al, be, ac1)
-    D1, q = _kernel_step(K, q, r + t[2], al, be, ac2)
-    D2 = np.abs(q)
-    f: Array = np.add.reduce(((D + D1) + D2) - np.array(3.0 * r), 0)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # a joint on the axis: nan, infeasible
+        D, q = _kernel_step(K, q, r + t[1], al, be, ac1)
+        D1, q = _kernel_step(K, q, r + t[2], al, be, ac2)
+        D2 = np.abs(q)
+        f: Array = np.add.reduce(((D + D1) + D2) - np.array(3.0 * r), 0)
     if not K.always_feasible:
         ok = D >= r + (max(t[0], t[1]) - CLEARANCE_TOL)
         ok &= D1 >= r + (max(t[1], t[2]) - CLEARANCE_TOL)
@@ -358,45 +359,69 @@ def _kernel_step(
     return D, q - (ac / np.abs(al * W + be * W.conjugate())) * W
 
 
-_Finger = tuple[complex, complex, complex, float, float]
+_Finger = tuple[float, float, float, float, float, float, float]
 
 
 def _fingers_at(K: PointKernel, ca: float, sa: float, r: float) -> list[_Finger]:
-    """Per finger: ``q1 + i (z cos a - y sin a)`` (the MCP's projection at d = 0), ``alpha``,
-    ``beta``, ``2 a1 cos a cos rho``, ``2 a2 cos a cos rho`` (see :func:`_kernel_core`)."""
+    """Per finger: the MCP's projection at d = 0, ``q1`` and ``z cos a - y sin a``, then ``2 cos a``,
+    ``2 cos rho``, ``2 sin a sin rho``, ``2 a1 cos a cos rho`` and ``2 a2 cos a cos rho`` (see
+    :func:`_python_values`)."""
+    a1, a2, ca2 = K.two_a[0] * ca, K.two_a[1] * ca, 2.0 * ca
+    return [(m0 - r, z * ca - y * sa, ca2, 2.0 * c, 2.0 * sa * s, a1 * c, a2 * c) for m0, y, z, c, s in K.rows]
+
+
+def _complex_columns(K: PointKernel, ca: float, sa: float, r: float) -> tuple[NDArray[Any], ...]:
+    """:func:`_kernel_core`'s per-finger constants at one alpha, as (F, 1) columns: the MCP's
+    projection ``q1 + i (z cos a - y sin a)`` at d = 0, ``alpha``, ``beta`` and ``2 a_k cos a cos rho``."""
     a1, a2 = K.two_a[0] * ca, K.two_a[1] * ca
-    return [(complex(m0 - r, z * ca - y * sa), complex(ca + c, sa * s), complex(ca - c, sa * s), a1 * c, a2 * c)
+    rows = [(complex(m0 - r, z * ca - y * sa), complex(ca + c, sa * s), complex(ca - c, sa * s), a1 * c, a2 * c)
             for m0, y, z, c, s in K.rows]
+    return tuple(np.array(rows, dtype=complex).T[:, :, None])
 
 
-def _python_values(K: PointKernel, fingers: list[_Finger], ica: complex, ds: list[float], r: float) -> list[float]:
-    """:func:`_kernel_core` in Python complex arithmetic, one point at a time (for a few points)."""
+_RadiusTerms = tuple[float, float, float, float, float, bool, float, float, float]
+
+
+def _radius_terms(K: PointKernel, r: float) -> _RadiusTerms:
+    """:func:`_python_values`' constants of one radius: the tangent circles' radii R1, R2 and their
+    squares, 3 r, whether to test the clearances and the three clearance thresholds."""
     t0, t1, t2, _ = K.t
     R1, R2 = r + t1, r + t2
-    RR1, RR2, z1, z2, r3 = R1 * R1, R2 * R2, 1j * R1, 1j * R2, 3.0 * r
-    check = not K.always_feasible
-    if check:
-        th0 = r + (max(t0, t1) - CLEARANCE_TOL)
-        th1 = r + (max(t1, t2) - CLEARANCE_TOL)
-        th2 = r + (t2 - CLEARANCE_TOL)
-    sqrt = math.sqrt
+    return (R1, R2, R1 * R1, R2 * R2, 3.0 * r, not K.always_feasible, r + (max(t0, t1) - CLEARANCE_TOL),
+            r + (max(t1, t2) - CLEARANCE_TOL), r + (t2 - CLEARANCE_TOL))
+
+
+def _python_values(terms: _RadiusTerms, fingers: list[_Finger], ca: float, ds: list[float]) -> list[float]:
+    """:func:`_kernel_core` in Python floats, one point at a time (for a few points); ``terms`` from
+    :func:`_radius_terms`, ``fingers`` from :func:`_fingers_at`.
+
+    The same steps in real arithmetic: with the projected joint ``q = (q1, q2)``, ``T`` its tangent
+    length to the circle of radius R and ``W = q (T + i R)``, the next joint is ``q - lam W`` with
+    ``lam = 2 a cos a cos rho / |(2 cos a Re W, 2 cos rho Im W + 2 sin a sin rho Re W)|``
+    (``|alpha W + beta conj(W)|`` of the complex kernel).
+    """
+    R1, R2, RR1, RR2, r3, check, th0, th1, th2 = terms
+    sqrt, hypot = math.sqrt, math.hypot
     out = []
     for d in ds:
-        idd = ica * d
+        dc = d * ca
         tot = 0.0
         ok = True
         try:
-            for base, al, be, ac1, ac2 in fingers:
-                q = base - idd
-                D0 = abs(q)
-                s = D0 * D0 - RR1
-                W = q * ((sqrt(s) if s > 0.0 else 0.0) + z1)
-                q = q - (ac1 / abs(al * W + be * W.conjugate())) * W
-                D1 = abs(q)
-                s = D1 * D1 - RR2
-                W = q * ((sqrt(s) if s > 0.0 else 0.0) + z2)
-                q = q - (ac2 / abs(al * W + be * W.conjugate())) * W
-                D2 = abs(q)
+            for q1, q2, ca2, cr2, ss2, ac1, ac2 in fingers:
+                q2 -= dc
+                s0 = q1 * q1 + q2 * q2
+                T = s0 - RR1
+                T = sqrt(T) if T > 0.0 else 0.0
+                w1, w2 = q1 * T - q2 * R1, q1 * R1 + q2 * T
+                lam = ac1 / hypot(ca2 * w1, cr2 * w2 + ss2 * w1)
+                q1, q2 = q1 - lam * w1, q2 - lam * w2
+                s1 = q1 * q1 + q2 * q2
+                T = s1 - RR2
+                T = sqrt(T) if T > 0.0 else 0.0
+                w1, w2 = q1 * T - q2 * R2, q1 * R2 + q2 * T
+                lam = ac2 / hypot(ca2 * w1, cr2 * w2 + ss2 * w1)
+                D0, D1, D2 = sqrt(s0), sqrt(s1), hypot(q1 - lam * w1, q2 - lam * w2)
                 tot += ((D0 + D1) + D2) - r3
                 if check and not (D0 >= th0 and D1 >= th1 and D2 >= th2):
                     ok = False
@@ -413,24 +438,21 @@ class FixedAlphaObjective:
     points with numpy, calling the object evaluates a short list of points in Python.
     """
 
-    __slots__ = ("_K", "_r", "_fingers", "_ica", "_cols")
+    __slots__ = ("_K", "_r", "_ca", "_sa", "_fingers", "_terms")
 
     def __init__(self, K: PointKernel, alpha: float, r: float) -> None:
-        ca, sa = math.cos(alpha), math.sin(alpha)
+        self._ca, self._sa = math.cos(alpha), math.sin(alpha)
         self._K, self._r = K, r
-        self._fingers = _fingers_at(K, ca, sa, r)
-        self._ica = 1j * ca
-        self._cols: tuple[Array, ...] | None = None
+        self._fingers = _fingers_at(K, self._ca, self._sa, r)
+        self._terms = _radius_terms(K, r)
 
     def values(self, d: Array) -> Array:
         """f at the d values of a complex array (imaginary parts zero), shape (m,)."""
-        if self._cols is None:
-            self._cols = tuple(np.array(self._fingers, dtype=complex).T[:, :, None])  # 5 columns (F, 1)
-        base, al, be, ac1, ac2 = self._cols
-        return _kernel_core(self._K, base - d * np.array(self._ica), al, be, ac1, ac2, self._r)
+        base, al, be, ac1, ac2 = _complex_columns(self._K, self._ca, self._sa, self._r)
+        return _kernel_core(self._K, base - d * np.array(1j * self._ca), al, be, ac1, ac2, self._r)
 
     def __call__(self, d: list[float]) -> list[float]:
-        return _python_values(self._K, self._fingers, self._ica, d, self._r)
+        return _python_values(self._terms, self._fingers, self._ca, d)
 
 
 class FreeAlphaObjective:
@@ -440,11 +462,12 @@ class FreeAlphaObjective:
     calling the object evaluates a short list of points in Python.
     """
 
-    __slots__ = ("_K", "_r", "_q1")
+    __slots__ = ("_K", "_r", "_q1", "_terms")
 
     def __init__(self, K: PointKernel, r: float) -> None:
         self._K, self._r = K, r
         self._q1 = (K.mx0_col - r).astype(complex)
+        self._terms = _radius_terms(K, r)
 
     def __call__(self, d: list[float], alpha: list[float]) -> list[float]:
         out = [0.0] * len(d)
@@ -453,8 +476,7 @@ class FreeAlphaObjective:
             groups.setdefault(a, []).append(j)
         for a, js in groups.items():
             ca = math.cos(a)
-            vals = _python_values(self._K, _fingers_at(self._K, ca, math.sin(a), self._r), 1j * ca, [d[j] for j in js],
-                                  self._r)
+            vals = _python_values(self._terms, _fingers_at(self._K, ca, math.sin(a), self._r), ca, [d[j] for j in js])
             for j, v in zip(js, vals, strict=True):
                 out[j] = v
         return out
