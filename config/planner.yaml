@@ -32,9 +32,13 @@ grasp_planner:
       chunk_points: 8192                 # batches run in chunks of ~this many grid points (speed only)
       # A single plan with alpha fixed walks the d grid down from a table of the grid minima of
       # start_table x start_table sample objects (radius, alpha) instead of evaluating all of it
-      # (0: always the whole grid; else >= 2). Speed only: the whole grid is still evaluated below the
-      # smallest sampled radius and where a nearby sample's profile has more than one local minimum.
-      start_table: 12
+      # (0: always the whole grid; else >= 3; built once per hand, finger set and alpha bounds, ~20 ms).
+      # Results change in their last digits only: the whole grid is still evaluated below the
+      # smallest sampled radius and in the table's cells where the profile may have two minima:
+      # a cell is used when each corner's slope between grid neighbours exceeds start_table_margin
+      # times its estimated interpolation error across the cell.
+      start_table: 16
+      start_table_margin: 3.0
     # -- the node (service, markers, request checks) ----------------------------------------------
     service_name: ~/plan_grasp           # grasp_interfaces/srv/PlanGrasp (read-only at run time)
     marker_topic: ~/plan_markers         # visualization_msgs/MarkerArray of the last plan, transient local (read-only)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from grasp_common.config import ConfigError, node_parameters
 from grasp_common.geometry import matrix_from_quat
-from grasp_common.hand_model import JOINT_NAMES, LONG_FINGERS, load_hand
+from grasp_common.hand_model import JOINT_NAMES, LONG_FINGERS, HandModel, load_hand
 from grasp_planner.planner import max_radius, plan_batch, plan_grasp
 from grasp_planner.settings import PlannerConfig, load_planner_config
 
@@ -153,8 +153,10 @@ def test_nelder_mead_reaches_the_same_optimum() -> None:
     (("index", "middle", "ring", "little"), 86.0),
 ])
 def test_the_start_table_changes_the_speed_not_the_plan(fingers: tuple[str, ...], bound_deg: float) -> None:
-    # Radii over the whole range, alphas over the bounds: every plan equals the whole grid's, also
-    # where the d profile has two local minima (small radii, large alphas: there the table is not used).
+    # Radii over the whole range, alphas over the bounds: every plan equals the whole grid's (to the
+    # last digits: the grid values come from two kernels). Where d profiles have two local minima
+    # (small radii with few fingers, large alphas) the table is not used; the cases that need the
+    # table's slope margin are rare: see the next test.
     whole = replace(CFG.solver, start_table=0)
     bounds = (-math.radians(bound_deg), math.radians(bound_deg))
     rng = np.random.default_rng(21)
@@ -178,16 +180,46 @@ def test_the_start_table_changes_the_speed_not_the_plan(fingers: tuple[str, ...]
     assert used >= 0.3 * n
 
 
-def test_two_valleys_between_unimodal_samples_keep_the_whole_grid() -> None:
-    # Index finger alone, alpha 55.8 deg, r 15 mm: a flat d profile with two local minima 6 um of f
-    # apart, inside a cell of the start table whose four corner profiles each have a single minimum
-    # (at grid points 13 to 17). Walking down from a corner's minimum would end in the wrong valley.
-    bounds, a, r = (-1.2, 1.2), 0.9747315729778021, 0.014991816587560955
-    axis = HAND.R_WH @ np.array([0.0, math.cos(a), math.sin(a)])
-    kw = {"alpha_mode": "fixed", "fingers": ("index",), "alpha_bounds": bounds}
-    p = plan_grasp(HAND, CENTER, axis, r, **kw)
-    q = plan_grasp(HAND, CENTER, axis, r, solver=replace(CFG.solver, start_table=0), **kw)
-    assert p.evaluations > CFG.solver.grid_d and abs(p.d - q.d) < 1e-11
+B86 = (-math.radians(86.0), math.radians(86.0))
+
+
+@pytest.mark.parametrize("hand, fingers, bounds, r, a", [
+    # Found by a review on a 12 x 12 table: flat d profiles with two local minima, inside cells whose
+    # four corner profiles each have a single minimum, at most one grid step apart.
+    (HAND, ("little",), B86, 0.0060369472273837065, -0.23699734053396693),
+    (HAND, ("index", "ring"), B86, 0.006040399687485369, 0.8187463544698119),
+    (HAND, ("index", "middle", "ring"), (-1.1715633919514332, -0.8908588878752105), 0.012685230882848036,
+     -1.118813552259257),
+    (HAND, ("index",), (0.0, math.radians(86.0)), 0.006036947233414617, 0.12129156821940391),
+    (HAND.mirrored(), ("middle", "ring"), (-math.radians(86.0), -math.radians(40.0)), 0.010060783451442618,
+     -1.1360506767526726),
+])
+def test_two_valleys_between_unimodal_samples_keep_the_whole_grid(
+    hand: HandModel, fingers: tuple[str, ...], bounds: tuple[float, float], r: float, a: float
+) -> None:
+    axis = hand.R_WH @ np.array([0.0, math.cos(a), math.sin(a)])
+    kw = {"alpha_mode": "fixed", "fingers": fingers, "alpha_bounds": bounds}
+    whole = plan_grasp(hand, CENTER, axis, r, solver=replace(CFG.solver, start_table=0), **kw)
+    table = replace(CFG.solver, start_table=12)
+    p = plan_grasp(hand, CENTER, axis, r, solver=table, **kw)
+    assert abs(p.d - whole.d) < 1e-11 and p.evaluations > CFG.solver.grid_d
+    # What protects them is the slope margin: with the corners' test alone the walk ends in the
+    # other valley, 10-25 mm away.
+    weak = plan_grasp(hand, CENTER, axis, r, solver=replace(table, start_table_margin=1e-9), **kw)
+    assert weak.evaluations < CFG.solver.grid_d and abs(weak.d - whole.d) > 1e-3
+
+
+def test_prepare_leaves_nothing_for_the_first_request() -> None:
+    from grasp_planner import planner
+
+    planner._start_table.cache_clear()
+    planner._single.cache_clear()
+    planner.prepare(HAND, CFG)
+    tables, singles = planner._start_table.cache_info(), planner._single.cache_info()
+    assert tables.currsize == 1
+    plan_grasp(HAND, CENTER, UP, 0.0224, config=CFG)
+    assert planner._start_table.cache_info().misses == tables.misses
+    assert planner._single.cache_info().misses == singles.misses
 
 
 def test_batch_equals_single() -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -40,7 +41,8 @@ def test_1d_batch_of_smooth_functions() -> None:
 KW1_ONE: dict = {"n_starts": 2, "step": 1e-4, "xtol": 1e-10, "max_iter": 100}
 
 
-def _points(f):  # a function of one float -> the list-of-points form of minimize_1d_one / _descent
+def _points(f: Callable[[float], float]) -> Callable[[list[float]], list[float]]:
+    """A function of one float as minimize_1d_one / minimize_1d_descent take it (a list of points)."""
     return lambda xs: [f(x) for x in xs]
 
 
@@ -49,7 +51,7 @@ def _points(f):  # a function of one float -> the list-of-points form of minimiz
     lambda x: x + 0.1 * x * x,  # the grid's first point
     lambda x: -x,  # the grid's last point
 ])
-def test_the_descent_equals_the_whole_grid_from_every_start(f) -> None:
+def test_the_descent_equals_the_whole_grid_from_every_start(f: Callable[[float], float]) -> None:
     fun, X = _points(f), grid_1d(-1.0, 1.0, 21)
     grid = minimize_1d_one(fun, X, fun(X), -1.0, 1.0, **KW1_ONE)
     j_min = unimodal_minimum(fun(X))
@@ -125,10 +127,13 @@ def test_2d_with_fixed_alpha_reduces_to_1d() -> None:
     assert m.x[0] == pytest.approx(0.2, abs=1e-8) and m.alpha[0] == 0.1
 
 
+OPTS: dict = {"grid_d": 21, "grid_alpha": 11, "n_starts": 2, "fd_step_d": 1e-4, "fd_step_alpha": 1e-4,
+              "xtol_d": 1e-10, "xtol_alpha": 1e-10, "max_iter": 100, "method": "nelder-mead", "nm_xatol": 1e-10,
+              "nm_fatol": 1e-14, "chunk_points": 4096, "start_table": 0, "start_table_margin": 3.0}
+
+
 def test_nelder_mead_agrees() -> None:
-    opts = SolverOptions(grid_d=21, grid_alpha=11, n_starts=2, fd_step_d=1e-4, fd_step_alpha=1e-4, xtol_d=1e-10,
-                         xtol_alpha=1e-10, max_iter=100, method="nelder-mead", nm_xatol=1e-10, nm_fatol=1e-14, chunk_points=4096,
-                         start_table=0)
+    opts = SolverOptions(**OPTS)
 
     def fun(D: np.ndarray, A: np.ndarray) -> np.ndarray:
         return np.cosh(D - 0.3) + 0.05 * (A - 0.1) ** 2
@@ -140,15 +145,8 @@ def test_nelder_mead_agrees() -> None:
 
 
 def test_solver_options_are_validated() -> None:
-    with pytest.raises(ValueError, match="method"):
-        SolverOptions(grid_d=21, grid_alpha=11, n_starts=2, fd_step_d=1e-4, fd_step_alpha=1e-4, xtol_d=1e-10,
-                      xtol_alpha=1e-10, max_iter=100, method="simplex", nm_xatol=1e-10, nm_fatol=1e-14, chunk_points=4096,
-                      start_table=0)
-    with pytest.raises(ValueError, match="start_table"):
-        SolverOptions(grid_d=21, grid_alpha=11, n_starts=2, fd_step_d=1e-4, fd_step_alpha=1e-4, xtol_d=1e-10,
-                      xtol_alpha=1e-10, max_iter=100, method="newton", nm_xatol=1e-10, nm_fatol=1e-14, chunk_points=4096,
-                      start_table=1)
-    with pytest.raises(ValueError, match="fd_step_d"):
-        SolverOptions(grid_d=21, grid_alpha=11, n_starts=2, fd_step_d=0.0, fd_step_alpha=1e-4, xtol_d=1e-10,
-                      xtol_alpha=1e-10, max_iter=100, method="newton", nm_xatol=1e-10, nm_fatol=1e-14, chunk_points=4096,
-                         start_table=0)
+    for key, bad in (("method", "simplex"), ("start_table", 1), ("start_table", 2), ("fd_step_d", 0.0),
+                     ("start_table_margin", -1.0), ("start_table_margin", math.nan)):
+        with pytest.raises(ValueError, match=key):
+            SolverOptions(**{**OPTS, key: bad})
+    SolverOptions(**{**OPTS, "start_table": 3})

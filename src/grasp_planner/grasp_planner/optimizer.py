@@ -71,10 +71,14 @@ class SolverOptions:
     start_table : int
         A single plan with alpha fixed finds the grid's minimum by :func:`minimize_1d_descent`
         from a table of the grid minima of ``start_table`` x ``start_table`` sample objects over
-        radius and alpha, instead of evaluating the whole grid; 0 always evaluates the whole grid.
-        It changes speed, not results: the whole grid is still evaluated below the smallest
-        sampled radius and in every cell of the table with a corner whose profile has more than one
-        local minimum.
+        radius and alpha, instead of evaluating the whole grid; 0 always evaluates the whole grid,
+        else at least 3. It changes speed, and results only in their last digits: the whole grid
+        is still evaluated below the smallest sampled radius and in the table's cells where a
+        profile may have more than one local minimum (see ``start_table_margin``).
+    start_table_margin : float
+        A cell of the table is used when, at its corners, every slope of the d profile between
+        grid neighbours (away from the minimum) exceeds this many times the slope's estimated
+        error of bilinear interpolation across the cell (from second differences of the samples).
     """
 
     grid_d: int
@@ -90,15 +94,16 @@ class SolverOptions:
     nm_fatol: float
     chunk_points: int
     start_table: int
+    start_table_margin: float
 
     def __post_init__(self) -> None:
         if (self.grid_d < 3 or self.grid_alpha < 1 or self.n_starts < 1 or self.max_iter < 1 or self.chunk_points < 1
-                or not (self.start_table == 0 or self.start_table >= 2)):
+                or not (self.start_table == 0 or self.start_table >= 3)):
             raise ValueError(
                 "solver options: grid_d >= 3, grid_alpha >= 1, n_starts >= 1, max_iter >= 1, chunk_points >= 1 and "
-                "start_table 0 or >= 2 are required"
+                "start_table 0 or >= 3 are required"
             )
-        for name in ("fd_step_d", "fd_step_alpha", "xtol_d", "xtol_alpha", "nm_xatol", "nm_fatol"):
+        for name in ("fd_step_d", "fd_step_alpha", "xtol_d", "xtol_alpha", "nm_xatol", "nm_fatol", "start_table_margin"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"solver options: {name} must be a positive number, got {v!r}")

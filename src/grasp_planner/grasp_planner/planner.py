@@ -623,6 +623,16 @@ def _resolve(
     return hd, cfg, mode, bounds, fs, enf, (cfg.solver if solver is None else solver)
 
 
+def prepare(hand: HandModel | None = None, config: PlannerConfig | None = None) -> None:
+    """Compute once what the first single plan with ``config``'s defaults (the file's when None) would:
+    the hand's largest radius, the single-object constants and, with alpha fixed, the start table
+    (about 20 ms), so that a service's first request takes no longer than the next ones."""
+    hd, cfg, mode, bounds, fs, enf, s = _resolve(hand, config, None, None, None, None, None)
+    ctx = _single(hd, fs, s.grid_d, cfg.limit_tolerance)
+    if mode == "fixed" and s.start_table and s.method == "newton" and not enf:
+        _start_table(ctx, bounds[0], bounds[1], s.start_table, s.start_table_margin)
+
+
 def plan_batch(
     hand: HandModel | None,
     centers_world: ArrayLike,
@@ -860,12 +870,8 @@ def _single(hand: HandModel, fingers: tuple[str, ...], grid_d: int, limit_tolera
 @dataclass(frozen=True, eq=False)
 class _StartTable:
     """The d grid's minimum (its index) for sample objects: radii ``r_max i / n`` (i = 1..n) and alphas
-    ``linspace(a_lo, a_hi, n)`` (see :attr:`SolverOptions.start_table`).
-
-    A cell of four neighbouring samples is usable when each corner's profile has a single local
-    minimum and the corners' minima lie at most one grid step apart: a flat profile, or one whose
-    minimum jumps between two valleys, can have two local minima between unimodal samples.
-    """
+    ``linspace(a_lo, a_hi, n)``, and which cells of four neighbouring samples are usable (see
+    :func:`_start_table`; :attr:`SolverOptions.start_table`)."""
 
     r_max: float
     a_lo: float
@@ -889,17 +895,44 @@ class _StartTable:
 
 
 @lru_cache(maxsize=16)
-def _start_table(ctx: _Single, a_lo: float, a_hi: float, n: int) -> _StartTable:
-    """The :class:`_StartTable` of ``n`` x ``n`` sample objects for ``ctx``'s hand and fingers."""
+def _start_table(ctx: _Single, a_lo: float, a_hi: float, n: int, margin: float) -> _StartTable:
+    """The :class:`_StartTable` of ``n`` x ``n`` sample objects for ``ctx``'s hand and fingers.
+
+    A cell is usable when every object inside it has a d profile with a single local minimum,
+    at most one grid step from its corners' minima, as far as a first-order argument tells:
+
+    - each corner's profile is feasible everywhere and has a single local minimum, and the
+      corners' minima lie at most one grid step apart (a band of at most one grid interval where
+      the slope between grid neighbours may change sign inside the cell);
+    - outside that band, the slopes between grid neighbours have the same sign at all four
+      corners (they do, by the above), and their smallest magnitude exceeds ``margin`` times the
+      error of interpolating the slope bilinearly across the cell, estimated from the slopes'
+      second differences along radius and alpha at the corners (one-sided at the table's edges).
+
+    So a flat profile, or one whose minimum jumps between two valleys (small radii with few
+    fingers, large alphas), keeps the whole grid. ``n >= 3``.
+    """
     alphas = np.linspace(a_lo, a_hi, n).tolist()
-    j = [[unimodal_minimum(FixedAlphaObjective(ctx.K, a, ctx.r_max * i / n).values(ctx.Xc).tolist())
-          for a in alphas] for i in range(1, n + 1)]
+    F = np.array([[FixedAlphaObjective(ctx.K, a, ctx.r_max * i / n).values(ctx.Xc) for a in alphas]
+                  for i in range(1, n + 1)])  # (n, n, grid)
+    feasible = np.isfinite(F).all(-1)
+    j = [[unimodal_minimum(F[i, k].tolist()) if feasible[i, k] else None for k in range(n)] for i in range(n)]
+    m = np.clip(np.arange(n), 1, n - 2)
+    with np.errstate(invalid="ignore"):  # inf - inf in infeasible profiles: those cells are not usable anyway
+        S = np.diff(F, axis=-1)  # slopes between grid neighbours (n, n, grid - 1)
+        err = (np.abs(S[m - 1] - 2.0 * S[m] + S[m + 1]) + np.abs(S[:, m - 1] - 2.0 * S[:, m] + S[:, m + 1])) / 8.0
     usable = []
     for i in range(n - 1):
         row = []
         for k in range(n - 1):
             corners = [c for c in (j[i][k], j[i][k + 1], j[i + 1][k], j[i + 1][k + 1]) if c is not None]
-            row.append(len(corners) == 4 and max(corners) - min(corners) <= 1)
+            ok = len(corners) == 4 and max(corners) - min(corners) <= 1
+            if ok:
+                outside = np.r_[0:min(corners), max(corners):S.shape[-1]]
+                slope = np.abs(S[i:i + 2, k:k + 2, outside]).reshape(4, -1).min(0)
+                bound = err[i:i + 2, k:k + 2, outside].reshape(4, -1).max(0)
+                ok = bool(np.all(slope > margin * bound))
+            row.append(ok)
         usable.append(tuple(row))
     return _StartTable(ctx.r_max, a_lo, a_hi, tuple(tuple(-1 if c is None else c for c in row) for row in j),
                        tuple(usable))
@@ -963,7 +996,8 @@ def _plan_one(
     K = ctx.K
     if mode == "fixed":
         obj = FixedAlphaObjective(K, alpha_obj, r)
-        j0 = _start_table(ctx, bounds[0], bounds[1], s.start_table).guess(r, alpha_obj) if s.start_table else None
+        j0 = (_start_table(ctx, bounds[0], bounds[1], s.start_table, s.start_table_margin).guess(r, alpha_obj)
+              if s.start_table else None)
         m1 = None if j0 is None else minimize_1d_descent(
             obj, ctx.X, j0, d_lo, d_hi, n_starts=s.n_starts, step=s.fd_step_d, xtol=s.xtol_d, max_iter=s.max_iter)
         m = m1 if m1 is not None else minimize_1d_one(

@@ -28,7 +28,7 @@ from grasp_planner.conversions import (
 )
 from grasp_planner.errors import PlanningError
 from grasp_planner.markers import MarkerStyle
-from grasp_planner.planner import GraspPlan, max_radius, plan_grasp
+from grasp_planner.planner import GraspPlan, plan_grasp, prepare
 from grasp_planner.settings import NODE_NAME, PlannerConfig
 
 PARAMS_FILE = "planner.yaml"
@@ -120,7 +120,7 @@ class PlannerService:
 
     def __init__(self, settings: ServiceSettings) -> None:
         self.settings = settings
-        max_radius(settings.hand)  # computed once per hand model (cached), not during the first request
+        prepare(settings.hand, settings.config)  # the caches a first request would fill (cached per hand model)
 
     @classmethod
     def from_defaults(cls) -> PlannerService:

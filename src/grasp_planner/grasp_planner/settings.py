@@ -94,7 +94,7 @@ class PlannerConfig:
                 xtol_alpha=num("solver.xtol_alpha", True), max_iter=integer("solver.max_iter"),
                 method=str(get("solver.method")), nm_xatol=num("solver.nm_xatol", True),
                 nm_fatol=num("solver.nm_fatol", True), chunk_points=integer("solver.chunk_points"),
-                start_table=integer("solver.start_table"),
+                start_table=integer("solver.start_table"), start_table_margin=num("solver.start_table_margin", True),
             )
         except ValueError as exc:
             if isinstance(exc, ConfigError):
