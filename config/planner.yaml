@@ -34,7 +34,7 @@ grasp_planner:
       # start_table x start_table sample objects (radius, alpha) instead of evaluating all of it
       # (0: always the whole grid; else >= 3; built once per hand, finger set and alpha bounds, ~20 ms).
       # Results change in their last digits only: the whole grid is still evaluated below the
-      # smallest sampled radius and in the table's cells where the profile may have two minima:
+      # second sampled radius (2 r_max / start_table) and in the cells where a profile may have two minima:
       # a cell is used when each corner's slope between grid neighbours exceeds start_table_margin
       # times its estimated interpolation error across the cell.
       start_table: 16

@@ -175,7 +175,7 @@ def test_the_start_table_changes_the_speed_not_the_plan(fingers: tuple[str, ...]
         assert np.allclose(p.joint_positions(), q.joint_positions(), rtol=0, atol=1e-9)
         assert q.evaluations > CFG.solver.grid_d
         used += p.evaluations < CFG.solver.grid_d
-        if r < max_radius(HAND) / CFG.solver.start_table:  # below the smallest sampled radius
+        if r < 2.0 * max_radius(HAND) / CFG.solver.start_table:  # below the second sampled radius
             assert p.evaluations > CFG.solver.grid_d
     assert used >= 0.3 * n
 
@@ -183,30 +183,44 @@ def test_the_start_table_changes_the_speed_not_the_plan(fingers: tuple[str, ...]
 B86 = (-math.radians(86.0), math.radians(86.0))
 
 
-@pytest.mark.parametrize("hand, fingers, bounds, r, a", [
-    # Found by a review on a 12 x 12 table: flat d profiles with two local minima, inside cells whose
-    # four corner profiles each have a single minimum, at most one grid step apart.
-    (HAND, ("little",), B86, 0.0060369472273837065, -0.23699734053396693),
-    (HAND, ("index", "ring"), B86, 0.006040399687485369, 0.8187463544698119),
+@pytest.mark.parametrize("hand, fingers, bounds, r, a, n, margin", [
+    # Found by two reviews: flat d profiles with two local minima, inside cells whose four corner
+    # profiles each have a single minimum, at most one grid step apart; all but the third lie in
+    # the first row of cells (the smallest radii), which is never used.
+    (HAND, ("little",), B86, 0.0060369472273837065, -0.23699734053396693, 12, 3.0),
+    (HAND, ("index", "ring"), B86, 0.006040399687485369, 0.8187463544698119, 12, 3.0),
     (HAND, ("index", "middle", "ring"), (-1.1715633919514332, -0.8908588878752105), 0.012685230882848036,
-     -1.118813552259257),
-    (HAND, ("index",), (0.0, math.radians(86.0)), 0.006036947233414617, 0.12129156821940391),
+     -1.118813552259257, 12, 3.0),
+    (HAND, ("index",), (0.0, math.radians(86.0)), 0.006036947233414617, 0.12129156821940391, 12, 3.0),
     (HAND.mirrored(), ("middle", "ring"), (-math.radians(86.0), -math.radians(40.0)), 0.010060783451442618,
-     -1.1360506767526726),
+     -1.1360506767526726, 12, 3.0),
+    (HAND, ("ring", "little"), (math.radians(60.0), math.radians(61.0)), 0.007547876275609378, 1.0478594701522428,
+     16, 1.0),
+    (HAND, ("middle", "little"), (1.2661703724762223, 1.2661703724762223), 0.012993053713059078, 1.2661703724762223,
+     8, 3.0),
 ])
 def test_two_valleys_between_unimodal_samples_keep_the_whole_grid(
-    hand: HandModel, fingers: tuple[str, ...], bounds: tuple[float, float], r: float, a: float
+    hand: HandModel, fingers: tuple[str, ...], bounds: tuple[float, float], r: float, a: float, n: int, margin: float
 ) -> None:
     axis = hand.R_WH @ np.array([0.0, math.cos(a), math.sin(a)])
     kw = {"alpha_mode": "fixed", "fingers": fingers, "alpha_bounds": bounds}
     whole = plan_grasp(hand, CENTER, axis, r, solver=replace(CFG.solver, start_table=0), **kw)
-    table = replace(CFG.solver, start_table=12)
-    p = plan_grasp(hand, CENTER, axis, r, solver=table, **kw)
+    p = plan_grasp(hand, CENTER, axis, r, solver=replace(CFG.solver, start_table=n, start_table_margin=margin), **kw)
     assert abs(p.d - whole.d) < 1e-11 and p.evaluations > CFG.solver.grid_d
-    # What protects them is the slope margin: with the corners' test alone the walk ends in the
-    # other valley, 10-25 mm away.
-    weak = plan_grasp(hand, CENTER, axis, r, solver=replace(table, start_table_margin=1e-9), **kw)
-    assert weak.evaluations < CFG.solver.grid_d and abs(weak.d - whole.d) > 1e-3
+
+
+def test_the_slope_margin_keeps_an_object_out_of_the_wrong_valley() -> None:
+    # The third object above, outside the first row: without the slope margin (the corners' test
+    # alone) the walk ends in the other valley, 14 mm away.
+    bounds, r, a = (-1.1715633919514332, -0.8908588878752105), 0.012685230882848036, -1.118813552259257
+    axis = HAND.R_WH @ np.array([0.0, math.cos(a), math.sin(a)])
+    kw = {"alpha_mode": "fixed", "fingers": ("index", "middle", "ring"), "alpha_bounds": bounds}
+    whole = plan_grasp(HAND, CENTER, axis, r, solver=replace(CFG.solver, start_table=0), **kw)
+    table = replace(CFG.solver, start_table=12)
+    weak = plan_grasp(HAND, CENTER, axis, r, solver=replace(table, start_table_margin=1e-9), **kw)
+    assert weak.evaluations < CFG.solver.grid_d and abs(weak.d - whole.d) > 1e-2
+    p = plan_grasp(HAND, CENTER, axis, r, solver=table, **kw)
+    assert p.evaluations > CFG.solver.grid_d and abs(p.d - whole.d) < 1e-11
 
 
 def test_prepare_leaves_nothing_for_the_first_request() -> None:

@@ -73,8 +73,9 @@ class SolverOptions:
         from a table of the grid minima of ``start_table`` x ``start_table`` sample objects over
         radius and alpha, instead of evaluating the whole grid; 0 always evaluates the whole grid,
         else at least 3. It changes speed, and results only in their last digits: the whole grid
-        is still evaluated below the smallest sampled radius and in the table's cells where a
-        profile may have more than one local minimum (see ``start_table_margin``).
+        is still evaluated below the second sampled radius (``2 r_max / start_table``) and in the
+        table's cells where a profile may have more than one local minimum (see
+        ``start_table_margin``).
     start_table_margin : float
         A cell of the table is used when, at its corners, every slope of the d profile between
         grid neighbours (away from the minimum) exceeds this many times the slope's estimated

@@ -881,7 +881,7 @@ class _StartTable:
 
     def guess(self, r: float, alpha: float) -> int | None:
         """The grid index of the minimum of the sample object nearest to ``(r, alpha)``; None (evaluate
-        the whole grid) below the smallest sampled radius and in a cell that is not usable."""
+        the whole grid) in a cell that is not usable and below the second sampled radius."""
         n = len(self.j)
         u = r * n / self.r_max - 1.0  # the radius in sample steps from the first sample
         if not u >= 0.0:
@@ -910,7 +910,10 @@ def _start_table(ctx: _Single, a_lo: float, a_hi: float, n: int, margin: float) 
       second differences along radius and alpha at the corners (one-sided at the table's edges).
 
     So a flat profile, or one whose minimum jumps between two valleys (small radii with few
-    fingers, large alphas), keeps the whole grid. ``n >= 3``.
+    fingers, large alphas), keeps the whole grid. The first row of cells (radii ``r_max / n`` to
+    ``2 r_max / n``) is never used: the profiles change fastest with the radius there, and its
+    error estimate along the radius is one-sided (reviews found objects in two valleys there that
+    passed the test above with narrow alpha bounds). ``n >= 3``.
     """
     alphas = np.linspace(a_lo, a_hi, n).tolist()
     F = np.array([[FixedAlphaObjective(ctx.K, a, ctx.r_max * i / n).values(ctx.Xc) for a in alphas]
@@ -926,7 +929,7 @@ def _start_table(ctx: _Single, a_lo: float, a_hi: float, n: int, margin: float) 
         row = []
         for k in range(n - 1):
             corners = [c for c in (j[i][k], j[i][k + 1], j[i + 1][k], j[i + 1][k + 1]) if c is not None]
-            ok = len(corners) == 4 and max(corners) - min(corners) <= 1
+            ok = i > 0 and len(corners) == 4 and max(corners) - min(corners) <= 1
             if ok:
                 outside = np.r_[0:min(corners), max(corners):S.shape[-1]]
                 slope = np.abs(S[i:i + 2, k:k + 2, outside]).reshape(4, -1).min(0)
