@@ -198,6 +198,10 @@ B86 = (-math.radians(86.0), math.radians(86.0))
      16, 1.0),
     (HAND, ("middle", "little"), (1.2661703724762223, 1.2661703724762223), 0.012993053713059078, 1.2661703724762223,
      8, 3.0),
+    # Thin links: inside one cell the minimum wanders 21 -> 20 -> {20, 22} -> 22; only the
+    # cell's centre tells.
+    (replace(HAND, t=np.r_[HAND.t[0], 0.008, 0.008, 0.008]), ("index", "ring", "little"),
+     (0.3665191429188092, 0.3665191429188092), 0.03434595277271898, 0.3665191429188092, 16, 3.0),
 ])
 def test_two_valleys_between_unimodal_samples_keep_the_whole_grid(
     hand: HandModel, fingers: tuple[str, ...], bounds: tuple[float, float], r: float, a: float, n: int, margin: float
@@ -207,20 +211,6 @@ def test_two_valleys_between_unimodal_samples_keep_the_whole_grid(
     whole = plan_grasp(hand, CENTER, axis, r, solver=replace(CFG.solver, start_table=0), **kw)
     p = plan_grasp(hand, CENTER, axis, r, solver=replace(CFG.solver, start_table=n, start_table_margin=margin), **kw)
     assert abs(p.d - whole.d) < 1e-11 and p.evaluations > CFG.solver.grid_d
-
-
-def test_the_slope_margin_keeps_an_object_out_of_the_wrong_valley() -> None:
-    # The third object above, outside the first row: without the slope margin (the corners' test
-    # alone) the walk ends in the other valley, 14 mm away.
-    bounds, r, a = (-1.1715633919514332, -0.8908588878752105), 0.012685230882848036, -1.118813552259257
-    axis = HAND.R_WH @ np.array([0.0, math.cos(a), math.sin(a)])
-    kw = {"alpha_mode": "fixed", "fingers": ("index", "middle", "ring"), "alpha_bounds": bounds}
-    whole = plan_grasp(HAND, CENTER, axis, r, solver=replace(CFG.solver, start_table=0), **kw)
-    table = replace(CFG.solver, start_table=12)
-    weak = plan_grasp(HAND, CENTER, axis, r, solver=replace(table, start_table_margin=1e-9), **kw)
-    assert weak.evaluations < CFG.solver.grid_d and abs(weak.d - whole.d) > 1e-2
-    p = plan_grasp(HAND, CENTER, axis, r, solver=table, **kw)
-    assert p.evaluations > CFG.solver.grid_d and abs(p.d - whole.d) < 1e-11
 
 
 def test_prepare_leaves_nothing_for_the_first_request() -> None:

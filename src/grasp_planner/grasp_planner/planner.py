@@ -909,6 +909,10 @@ def _start_table(ctx: _Single, a_lo: float, a_hi: float, n: int, margin: float) 
       error of interpolating the slope bilinearly across the cell, estimated from the slopes'
       second differences along radius and alpha at the corners (one-sided at the table's edges).
 
+    - the object at the cell's centre has a single local minimum, inside the band (a second
+      review found a thin-linked hand whose minimum wanders out of the band and back inside a cell
+      that passed the tests above: the slopes are only piecewise smooth in the radius).
+
     So a flat profile, or one whose minimum jumps between two valleys (small radii with few
     fingers, large alphas), keeps the whole grid. The first row of cells (radii ``r_max / n`` to
     ``2 r_max / n``) is never used: the profiles change fastest with the radius there, and its
@@ -935,6 +939,10 @@ def _start_table(ctx: _Single, a_lo: float, a_hi: float, n: int, margin: float) 
                 slope = np.abs(S[i:i + 2, k:k + 2, outside]).reshape(4, -1).min(0)
                 bound = err[i:i + 2, k:k + 2, outside].reshape(4, -1).max(0)
                 ok = bool(np.all(slope > margin * bound))
+            if ok:  # and the object at the cell's centre has a single minimum inside the band
+                c = unimodal_minimum(FixedAlphaObjective(ctx.K, 0.5 * (alphas[k] + alphas[k + 1]),
+                                                         ctx.r_max * (i + 1.5) / n).values(ctx.Xc).tolist())
+                ok = c is not None and min(corners) <= c <= max(corners)
             row.append(ok)
         usable.append(tuple(row))
     return _StartTable(ctx.r_max, a_lo, a_hi, tuple(tuple(-1 if c is None else c for c in row) for row in j),
