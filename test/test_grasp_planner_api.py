@@ -202,6 +202,9 @@ B86 = (-math.radians(86.0), math.radians(86.0))
     # cell's centre tells.
     (replace(HAND, t=np.r_[HAND.t[0], 0.008, 0.008, 0.008]), ("index", "ring", "little"),
      (0.3665191429188092, 0.3665191429188092), 0.03434595277271898, 0.3665191429188092, 16, 3.0),
+    # t1 == t2 (a clamped kernel): kinked profiles, the table is not used for such a hand.
+    (replace(HAND, t=np.r_[HAND.t[0], 0.005, 0.005, 0.005]), ("index", "middle", "little"),
+     (math.radians(15.5), math.radians(25.5)), 0.03068434262814641, math.radians(20.5), 16, 3.0),
 ])
 def test_two_valleys_between_unimodal_samples_keep_the_whole_grid(
     hand: HandModel, fingers: tuple[str, ...], bounds: tuple[float, float], r: float, a: float, n: int, margin: float

@@ -626,7 +626,8 @@ def _resolve(
 def prepare(hand: HandModel | None = None, config: PlannerConfig | None = None) -> None:
     """Compute once what the first single plan with ``config``'s defaults (the file's when None) would:
     the hand's largest radius, the single-object constants and, with alpha fixed, the start table
-    (about 20 ms), so that a service's first request takes no longer than the next ones."""
+    (about 25 ms), so that a service's first request with those defaults takes no longer than the
+    next ones (a request naming other fingers or alpha bounds builds its own table once)."""
     hd, cfg, mode, bounds, fs, enf, s = _resolve(hand, config, None, None, None, None, None)
     ctx = _single(hd, fs, s.grid_d, cfg.limit_tolerance)
     if mode == "fixed" and s.start_table and s.method == "newton" and not enf:
@@ -913,6 +914,10 @@ def _start_table(ctx: _Single, a_lo: float, a_hi: float, n: int, margin: float) 
       review found a thin-linked hand whose minimum wanders out of the band and back inside a cell
       that passed the tests above: the slopes are only piecewise smooth in the radius).
 
+    - the hand's kernel needs no clamp (``PointKernel.no_clamp``: t0 > t1 > t2 with margin); with
+      t1 == t2 the profiles are kinked in the radius and the review found two-valley cells that
+      passed every test above.
+
     So a flat profile, or one whose minimum jumps between two valleys (small radii with few
     fingers, large alphas), keeps the whole grid. The first row of cells (radii ``r_max / n`` to
     ``2 r_max / n``) is never used: the profiles change fastest with the radius there, and its
@@ -933,7 +938,7 @@ def _start_table(ctx: _Single, a_lo: float, a_hi: float, n: int, margin: float) 
         row = []
         for k in range(n - 1):
             corners = [c for c in (j[i][k], j[i][k + 1], j[i + 1][k], j[i + 1][k + 1]) if c is not None]
-            ok = i > 0 and len(corners) == 4 and max(corners) - min(corners) <= 1
+            ok = ctx.K.no_clamp and i > 0 and len(corners) == 4 and max(corners) - min(corners) <= 1
             if ok:
                 outside = np.r_[0:min(corners), max(corners):S.shape[-1]]
                 slope = np.abs(S[i:i + 2, k:k + 2, outside]).reshape(4, -1).min(0)
