@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from grasp_common.isolation import reserve_domain
+from grasp_common.isolation import loopback, reserve_domain
 from grasp_common.processes import stop_process
 from loop_figures import own_clock_rows
 
@@ -215,11 +215,11 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     seconds = args.seconds if args.seconds is not None else (6.0 if args.quick else 20.0)
     domain = reserve_domain(args.domain)
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               PYTHONUNBUFFERED="1")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED="1")
+    loopback(env)
     env.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="grasp-roslog-"))
-    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOG_DIR")})
-    os.environ.pop("ROS_STATIC_PEERS", None)
+    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_LOG_DIR")})
+    loopback()
     code = 0
     for executor in args.executors.split(","):
         env["GRASP_EXECUTOR"] = executor      # both nodes' executor (grasp_common.ros.run_node)

@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from grasp_common.isolation import reserve_domain
+from grasp_common.isolation import loopback, reserve_domain
 from grasp_common.processes import stop_process
 from loop_figures import own_clock_rows
 
@@ -260,11 +260,11 @@ def main(argv: list[str] | None = None) -> int:
     mode = args.mode or ("timer" if args.quick else "all")
     triggers = tuple(MODES) if mode == "all" else (mode,)
     domain = reserve_domain(args.domain)
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               PYTHONUNBUFFERED="1")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED="1")
+    loopback(env)
     env.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="grasp-roslog-"))
-    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOG_DIR")})
-    os.environ.pop("ROS_STATIC_PEERS", None)
+    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_LOG_DIR")})
+    loopback()
     logs = Path(tempfile.mkdtemp(prefix="bench-manus-"))
     code = 0
     runs = [(e, t) for e in args.executors.split(",") for t in triggers]

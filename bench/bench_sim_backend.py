@@ -25,7 +25,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from grasp_common.isolation import reserve_domain
+from grasp_common.isolation import loopback, reserve_domain
 
 MS = 1_000_000
 
@@ -149,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="short runs (about 15 s in all)")
     ap.add_argument("--domain", type=int, default=None, help="ROS domain id (default: a free one)")
     args = ap.parse_args(argv)
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    loopback()
     os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="grasp-roslog-"))
     domain = reserve_domain(args.domain)
     os.environ["ROS_DOMAIN_ID"] = str(domain)

@@ -2,7 +2,9 @@
 # DLR-HIT-Hand II on the hardware topics). Units: SI, radians unless a name ends in _deg.
 # The arm's geometry and dynamics come from arm_file, the hand's geometry, limits and thumb
 # posture from hand_file. Parameters marked (run time) can be changed while the node runs
-# (ros2 param set / rclpy set_parameters); the others are read-only.
+# (ros2 param set / rclpy set_parameters); the others, and use_sim_time, are refused at run time
+# with the reason. A command topic drives its device only while exactly one publisher is matched on
+# it: with two or more the device gets zero torque and /diagnostics an ERROR naming their nodes.
 sim_backend:
   ros__parameters:
     arm_file: arm_mit_manus.yaml      # model files, resolved in config/
@@ -22,7 +24,7 @@ sim_backend:
     lockstep_wait_for: [arm, hand]    # lockstep participants: streams (arm, hand) whose commands are awaited
     lockstep_resend_timeout: 0.5      # wall s: republish the same states when a participant has not answered (run time)
     lockstep_startup_resend_period: 0.05  # wall s: until the first answers (sim time 0), republish this often, quietly
-    command_timeout: 0.05             # sim s: a command older than this means zero torque (run time)
+    command_timeout: 0.05             # sim s, in (0, 1]: a command older than this means zero torque (run time)
     paused: false                     # lockstep (run time): hold sim time; the current states are re-sent every
                                       # lockstep_startup_resend_period and answered, time does not advance until
                                       # false. A trial starts paused and resumes once its goals are placed, so its

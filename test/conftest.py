@@ -1,6 +1,8 @@
 """Test harness: DDS on loopback, one ROS domain per test process, ROS fixtures.
 
-- ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` for this process and every subprocess it starts.
+- DDS on loopback for this process and every subprocess it starts: the Fast DDS profile
+  ``config/fastdds_loopback.xml`` (127.0.0.1 and shared memory only) with
+  ``ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT`` (:func:`grasp_common.isolation.loopback`).
 - Each pytest process (the plain session, or each pytest-xdist worker) takes its own
   ``ROS_DOMAIN_ID``, reserved with a lock file so that concurrent sessions on the machine do not
   share a domain either (shared domains answer each other's requests).

@@ -6,7 +6,8 @@ import math
 
 import numpy as np
 import pytest
-from sim_backend.commands import CommandBuffer, timeout_to_ns
+from sim_backend.arbitration import CommandArbiter
+from sim_backend.commands import MAX_COMMAND_TIMEOUT_S, CommandBuffer, command_timeout_ns, timeout_to_ns
 from sim_backend.faults import FaultInjector, FaultSettings
 from sim_backend.simulator import JointSnapshot
 from sim_backend.timing import LockstepGate, RealtimePacer
@@ -15,12 +16,19 @@ MS = 1_000_000
 NAMES = ["shoulder", "elbow"]
 
 
-def test_valid_command_in_any_order_and_partial() -> None:
+def test_valid_command_in_any_order() -> None:
     buf = CommandBuffer(NAMES, 50 * MS)
     assert buf.offer(["elbow", "shoulder"], [2.0, 1.0], 0, 0) is None
     assert buf.torque(0).tolist() == [1.0, 2.0]
-    assert buf.offer(["elbow"], [3.0], 0, 0) is None       # joints not named get zero torque
-    assert buf.torque(0).tolist() == [0.0, 3.0]
+
+
+def test_a_command_naming_some_joints_is_refused_and_does_not_zero_the_others() -> None:
+    buf = CommandBuffer(NAMES, 50 * MS)
+    assert buf.offer(NAMES, [1.0, 2.0], 0, 0) is None
+    error = buf.offer(["shoulder"], [3.0], MS, MS)
+    assert error == "names 1 of 2 joints; missing elbow"
+    assert buf.torque(MS).tolist() == [1.0, 2.0]           # the last valid command still holds, whole
+    assert buf.rejected == 1
 
 
 @pytest.mark.parametrize("names, effort, reason", [
@@ -29,6 +37,7 @@ def test_valid_command_in_any_order_and_partial() -> None:
     (["shoulder", "elbow"], [1.0, math.nan], "non-finite effort for elbow"),
     (["shoulder", "elbow"], [math.inf, 0.0], "non-finite effort for shoulder"),
     (["elbow", "elbow"], [1.0, 1.0], "named twice"),
+    (["elbow"], [1.0], "missing shoulder"),
     ([], [], "no joints named"),
 ])
 def test_malformed_command_is_ignored_and_the_previous_one_kept(names: list[str], effort: list[float],
@@ -57,6 +66,35 @@ def test_timeout_validation() -> None:
     for bad in (0.0, -1.0, math.nan):
         with pytest.raises(ValueError, match="command_timeout"):
             timeout_to_ns(bad)
+    assert command_timeout_ns(MAX_COMMAND_TIMEOUT_S) == int(MAX_COMMAND_TIMEOUT_S * 1e9)
+    for bad in (1e9, math.inf, MAX_COMMAND_TIMEOUT_S * 1.001, 0.0):
+        with pytest.raises(ValueError, match=r"command_timeout must be a number of seconds > 0 and <= 1"):
+            command_timeout_ns(bad)
+
+
+def test_a_long_unknown_name_is_quoted_to_100_characters() -> None:
+    error = CommandBuffer(NAMES, 50 * MS).offer(["x" * 10_000, "elbow"], [0.0, 0.0], 0, 0)
+    assert error is not None and "x" * 100 in error and "x" * 101 not in error
+
+
+def test_arbiter_allows_one_publisher_and_refuses_while_several_are_matched() -> None:
+    arb = CommandArbiter("/manus/joint_commands", "arm")
+    assert not arb.conflict and arb.problem() is None
+    assert arb.update(1) is None and arb.allowed
+    arb.set_nodes(["/manus_driver"])
+    change = arb.update(2)
+    assert change is not None and change.conflict and arb.conflict and not arb.allowed
+    assert arb.problem() == ("2 publishers on /manus/joint_commands (nodes: /manus_driver (+1 not yet named)): "
+                             "only one may command the arm; arm at zero torque until one remains")
+    arb.set_nodes(["/manus_driver", "/intruder"])
+    assert "(nodes: /intruder, /manus_driver)" in (arb.problem() or "")
+    assert arb.update(3) is None and arb.conflict                 # still in conflict: no new change
+    change = arb.update(1)
+    assert change is not None and not change.conflict and "applied again" in change.text
+    assert arb.allowed and arb.problem() is None and arb.conflicts == 1
+    assert arb.update(0) is None and not arb.conflict              # nobody: nothing to refuse
+    with pytest.raises(ValueError):
+        arb.update(-1)
 
 
 def test_lockstep_gate_waits_for_answers_stamped_at_or_after_the_published_state() -> None:

@@ -185,7 +185,7 @@ def test_stale_command_goes_to_zero_torque(ros_context: Any, spin: Any) -> None:
 
 
 def test_malformed_commands_are_ignored_and_never_applied(ros_context: Any, spin: Any) -> None:
-    sim = backend(ros_context, lockstep_wait_for=["hand"], command_timeout=10.0)
+    sim = backend(ros_context, lockstep_wait_for=["hand"], command_timeout=1.0)
     hand = hand_pd(ros_context)
     probe = Probe(ros_context)
     spin(sim, hand, probe)
@@ -194,14 +194,15 @@ def test_malformed_commands_are_ignored_and_never_applied(ros_context: Any, spin
     probe.command_arm(["shoulder", "elbow"], [0.2, 0.1], t)
     assert wait_for(lambda: sim.commands["arm"].accepted == 1, 10.0)
     for names, effort in ((["shoulder", "wrist"], [5.0, 5.0]), (["shoulder", "elbow"], [math.nan, 1.0]),
-                          (["shoulder", "elbow"], [5.0]), (["shoulder", "shoulder"], [5.0, 5.0])):
+                          (["shoulder", "elbow"], [5.0]), (["shoulder", "shoulder"], [5.0, 5.0]), (["shoulder"], [5.0])):
         probe.command_arm(names, effort, sim.sim.time_ns)
-    assert wait_for(lambda: sim.commands["arm"].rejected == 4, 10.0)
+    assert wait_for(lambda: sim.commands["arm"].rejected == 5, 10.0)
     n = len(probe.arm)
     assert wait_for(lambda: len(probe.arm) > n + 20, 10.0)
     with probe.lock:
         efforts = {tuple(m.effort) for m in probe.arm[n:]}
-    assert efforts == {(0.2, 0.1)}                      # only the valid command's torque, ever
+    # only the valid command's torque, or zero once it is older than command_timeout: never another
+    assert efforts <= {(0.2, 0.1), (0.0, 0.0)}
     assert sim.commands["arm"].accepted == 1
 
 

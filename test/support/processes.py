@@ -6,6 +6,7 @@ import os
 import subprocess
 from pathlib import Path
 
+from grasp_common.isolation import loopback
 from grasp_common.processes import stop_process
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -13,9 +14,10 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def ros_environment() -> dict[str, str]:
     """Environment for node subprocesses: this test process's ROS domain (conftest sets it in
-    ``os.environ``), loopback discovery, its log folder, unbuffered output."""
+    ``os.environ``), DDS on loopback (:func:`grasp_common.isolation.loopback`), its log folder,
+    unbuffered output."""
     env = dict(os.environ)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    loopback(env)
     env["PYTHONUNBUFFERED"] = "1"
     assert "ROS_DOMAIN_ID" in env, "conftest.py sets ROS_DOMAIN_ID"
     return env

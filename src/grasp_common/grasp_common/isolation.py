@@ -1,7 +1,14 @@
-"""Keep test, benchmark and demo runs of ROS 2 to themselves: loopback discovery, own domain id.
+"""Keep test, benchmark and demo runs of ROS 2 to themselves: DDS on loopback, own domain id.
 
 Used by test/conftest.py, bench/run.py and the trial's ``--isolated`` runs. The nodes themselves
 never call this: they respect whatever the user's environment sets.
+
+Loopback means loopback: :func:`loopback` points Fast DDS at ``config/fastdds_loopback.xml``
+(UDPv4 on 127.0.0.1 and shared memory only, unicast discovery on 127.0.0.1) with
+``ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT``, so that the rmw leaves transports and discovery
+to that profile. (With ``LOCALHOST`` the rmw adds a UDPv4 transport of its own, without an
+interface whitelist, and the nodes bound sockets on 0.0.0.0 and on the external address.)
+test/test_grasp_common_loopback.py checks the nodes' sockets in the kernel's tables.
 """
 
 from __future__ import annotations
@@ -10,12 +17,17 @@ import fcntl
 import os
 import sys
 import tempfile
+from collections.abc import MutableMapping
 from pathlib import Path
 from typing import IO
 
+from grasp_common.config import ConfigError, resolve
 from grasp_common.processes import nodes_on_domain
 
 LOCK_DIR = Path(tempfile.gettempdir()) / "grasp-ros-domains"
+LOOPBACK_PROFILE = "fastdds_loopback.xml"  # in config/
+#: Fast DDS 2.x (the wheels' 2.14) reads the first, Fast DDS 3 the second: both are set.
+PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
 DOMAIN_RANGE = range(1, 102)  # ROS 2's recommended range; 0 is left to users' defaults
 _held: list[IO[str]] = []
 
@@ -51,12 +63,37 @@ def reserve_domain(preferred: int | None = None) -> int:
                        f"(lock files in {LOCK_DIR})")
 
 
-def isolate(environ: dict[str, str] | None = None) -> int:
-    """Set loopback discovery, a reserved domain and a log folder in ``environ`` (default: os.environ)."""
-    env = os.environ if environ is None else environ
+def loopback_profile() -> Path:
+    """The Fast DDS profile keeping DDS on 127.0.0.1 and shared memory (``config/fastdds_loopback.xml``).
+
+    Raises
+    ------
+    grasp_common.config.ConfigError
+        When the file is missing: without it, ``SYSTEM_DEFAULT`` discovery would use every interface.
+    """
+    path = resolve(LOOPBACK_PROFILE).resolve()
+    if not path.is_file():
+        raise ConfigError(f"the loopback DDS profile {path} is missing: refusing to run DDS off loopback")
+    return path
+
+
+def loopback(environ: MutableMapping[str, str] | None = None) -> None:
+    """Keep DDS on loopback in ``environ`` (default: os.environ): the profile and SYSTEM_DEFAULT discovery."""
+    env: MutableMapping[str, str] = os.environ if environ is None else environ
+    profile = str(loopback_profile())
+    for name in PROFILE_VARIABLES:
+        env[name] = profile
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
+    env.pop("ROS_STATIC_PEERS", None)
+    env.pop("ROS_LOCALHOST_ONLY", None)
+
+
+def isolate(environ: MutableMapping[str, str] | None = None) -> int:
+    """Set DDS on loopback (:func:`loopback`), a reserved domain and a log folder in ``environ``
+    (default: os.environ); return the domain id."""
+    env: MutableMapping[str, str] = os.environ if environ is None else environ
     dom = reserve_domain()
     env["ROS_DOMAIN_ID"] = str(dom)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env.pop("ROS_STATIC_PEERS", None)
+    loopback(env)
     env.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="grasp-roslog-"))
     return dom

@@ -1,13 +1,15 @@
 """Torque commands as the hardware's amplifiers treat them: validated, timed out to zero (no rclpy).
 
-A command names joints and gives one finite effort (N m) per name. It is *malformed*, and ignored
-whole, when a name is unknown or repeated, the effort list's length differs from the name list's,
-or an effort is NaN or infinite. Joints a valid command does not name get zero torque.
+A command names every joint of the device once (in any order) and gives one finite effort (N m)
+per name. It is *malformed*, and ignored whole, when a name is unknown, repeated or missing (a
+command for the shoulder alone does not zero the elbow: it is refused), the effort list's length
+differs from the name list's, or an effort is NaN or infinite.
 
 A command is *stale* (zero torque on every joint) once it is older than ``timeout`` seconds of
 simulated time, measured both from its ``header.stamp`` (the state it was computed from) and from
 the simulated time it arrived at: a driver that stops answering, or answers about old states, no
-longer drives the device.
+longer drives the device. ``timeout`` lies in ``(0, MAX_COMMAND_TIMEOUT_S]``: a longer one would let
+a single command keep driving the device for seconds after its sender stopped.
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
+#: The largest command timeout accepted, s (the documented range of ``command_timeout``).
+MAX_COMMAND_TIMEOUT_S = 1.0
 
 
 class CommandBuffer:
@@ -63,11 +67,14 @@ class CommandBuffer:
         for name, value in zip(names, eff, strict=True):
             i = self._index.get(name)
             if i is None:
-                return f"unknown joint {name!r} (expected {', '.join(self.joint_names)})"
+                return f"unknown joint {str(name)[:100]!r} (expected {', '.join(self.joint_names)})"
             if name in seen:
                 return f"joint {name!r} named twice"
             seen.add(name)
             out[i] = value
+        if len(seen) < len(self.joint_names):
+            missing = [n for n in self.joint_names if n not in seen]
+            return f"names {len(seen)} of {len(self.joint_names)} joints; missing {', '.join(missing)}"
         return out
 
     def offer(self, names: Sequence[str], effort: Sequence[float], stamp_ns: int, received_ns: int) -> str | None:
@@ -100,8 +107,14 @@ class CommandBuffer:
         self._torque = self._zero.copy()
 
 
-def timeout_to_ns(seconds: float, name: str = "command_timeout") -> int:
-    """Convert a positive timeout in seconds to integer nanoseconds; ValueError otherwise."""
-    if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds > 0):
-        raise ValueError(f"{name} must be a positive number of seconds, got {seconds!r}")
+def timeout_to_ns(seconds: float, name: str = "command_timeout", maximum: float = math.inf) -> int:
+    """Convert a timeout in ``(0, maximum]`` seconds to integer nanoseconds; ValueError otherwise."""
+    if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and 0 < seconds <= maximum):
+        bound = f" and <= {maximum:g}" if math.isfinite(maximum) else ""
+        raise ValueError(f"{name} must be a number of seconds > 0{bound}, got {seconds!r}")
     return int(round(seconds * 1e9))
+
+
+def command_timeout_ns(seconds: float) -> int:
+    """``command_timeout`` in nanoseconds, within ``(0, MAX_COMMAND_TIMEOUT_S]``; ValueError otherwise."""
+    return timeout_to_ns(seconds, "command_timeout", MAX_COMMAND_TIMEOUT_S)

@@ -8,7 +8,8 @@ Interfaces (names are parameters, see ``config/sim_backend.yaml``):
 - subscribes ``/manus/joint_commands`` and ``/dlr_hand/joint_commands`` (sensor_msgs/JointState,
   ``effort`` in N m by name; ``header.stamp`` = the stamp of the state the command answers);
   malformed commands are ignored with a throttled warning, stale ones mean zero torque
-  (:mod:`sim_backend.commands`);
+  (:mod:`sim_backend.commands`); while more than one publisher is matched on a command topic its
+  device gets zero torque and ``/diagnostics`` an ERROR naming them (:mod:`sim_backend.arbitration`);
 - serves ``~/set_object`` (grasp_interfaces/srv/SetObject): place or remove the cylinder (the same
   as setting the ``object.*`` parameters, which it updates);
 - publishes ``~/contacts`` (grasp_interfaces/msg/ContactArray) at ``contact_rate`` (sim time),
@@ -55,7 +56,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 from grasp_interfaces.msg import Contact as ContactMsg
 from grasp_interfaces.msg import ContactArray
 from grasp_interfaces.srv import SetObject
-from sim_backend.commands import CommandBuffer, timeout_to_ns
+from sim_backend.arbitration import CommandArbiter
+from sim_backend.commands import CommandBuffer, command_timeout_ns, timeout_to_ns
 from sim_backend.faults import FaultInjector, FaultSettings
 from sim_backend.simulator import NS_PER_S, JointSnapshot, build_simulator, cylinder_from_parameters, step_period_ns
 from sim_backend.timing import LockstepGate, RealtimePacer
@@ -127,7 +129,7 @@ class SimBackendNode(Node):
         self._resend_ns = timeout_to_ns(float(p["lockstep_resend_timeout"]), "lockstep_resend_timeout")
         self._startup_resend_ns = timeout_to_ns(float(p["lockstep_startup_resend_period"]),
                                                 "lockstep_startup_resend_period")
-        cmd_timeout = timeout_to_ns(float(p["command_timeout"]), "command_timeout")
+        cmd_timeout = command_timeout_ns(float(p["command_timeout"]))
         self.pacer = RealtimePacer(step_ns, int(p["realtime_max_catchup_steps"]))
 
         # -- commands, faults -------------------------------------------------------------------
@@ -149,14 +151,15 @@ class SimBackendNode(Node):
         self._markers_pub = self.create_publisher(MarkerArray, "~/scene_markers", LATCHED_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, topics["diagnostics"], 10)
         self._command_topics = {"arm": topics["arm_command"], "hand": topics["hand_command"]}
+        self.arbiters = {s: CommandArbiter(self._command_topics[s], s) for s in STREAMS}
         self._msgs = {s: JointState() for s in STREAMS}
         self._msgs["arm"].name = list(self.sim.arm_joint_names)
         self._msgs["hand"].name = list(self.sim.hand_joint_names)
         self._clock_msg = ClockMsg()
-        self._subs = [
-            self.create_subscription(JointState, topics[f"{s}_command"], self._command_cb(s), COMMAND_QOS,
-                                     event_callbacks=SubscriptionEventCallbacks(matched=self._on_matched))
-            for s in STREAMS]
+        self._subs = {
+            s: self.create_subscription(JointState, topics[f"{s}_command"], self._command_cb(s), COMMAND_QOS,
+                                        event_callbacks=SubscriptionEventCallbacks(matched=self._matched_cb(s)))
+            for s in STREAMS}
         self._srv = self.create_service(SetObject, "~/set_object", self._on_set_object)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -363,6 +366,30 @@ class SimBackendNode(Node):
         if self.clock_mode == "lockstep" and info.current_count_change > 0 and not self.gate.ready:
             self._republish()
 
+    def _matched_cb(self, stream: str) -> Callable[[Any], None]:
+        def callback(info: Any) -> None:
+            self._arbitrate(stream)
+            self._on_matched(info)
+        return callback
+
+    def _arbitrate(self, stream: str, publish: bool = True) -> bool:
+        """Update the command arbitration of ``stream`` (log a change, and publish the diagnostics
+        at once if ``publish``); True while its commands must be refused."""
+        arbiter = self.arbiters[stream]
+        change = arbiter.update(self._subs[stream].get_publisher_count())
+        if change is not None or (arbiter.conflict and not publish):  # graph queries: not at every command
+            arbiter.set_nodes([f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                               for i in self.get_publishers_info_by_topic(arbiter.topic)])
+        if change is not None:
+            if change.conflict:
+                self.commands[stream].clear()
+                self.get_logger().error(arbiter.problem() or change.text)
+            else:
+                self.get_logger().info(change.text)
+            if publish:
+                self.publish_diagnostics()
+        return arbiter.conflict
+
     def _on_resend_check(self) -> None:
         now = self._steady.now().nanoseconds
         if self._paused:  # time held: keep the current states coming for late joiners, quietly
@@ -427,8 +454,10 @@ class SimBackendNode(Node):
                 req = gate.required_stamp(stream)
                 if req is not None and stamp < req:
                     return  # an answer to an earlier state (e.g. after a resend): superseded
-            error = buffer.offer(msg.name, msg.effort, stamp, self.sim.time_ns)
-            if error is not None:
+            if self._arbitrate(stream):
+                buffer.clear()  # more than one commander: zero torque (the answer still counts for lockstep)
+                self.arbiters[stream].ignored += 1
+            elif (error := buffer.offer(msg.name, msg.effort, stamp, self.sim.time_ns)) is not None:
                 self._warn(f"malformed {stream}", f"ignored a malformed command on {topic}: {error}")
             if lockstep and gate.answer(stream, stamp) and gate.ready:
                 self._advance()
@@ -468,7 +497,8 @@ class SimBackendNode(Node):
     def _validate_parameters(self, params: list[Parameter]) -> SetParametersResult:
         if not hasattr(self, "sim"):
             return SetParametersResult(successful=True)  # declarations during construction
-        fixed = [prm.name for prm in params if prm.name in self._params and prm.name not in RUNTIME_PARAMS]
+        fixed = [prm.name for prm in params
+                 if (prm.name in self._params and prm.name not in RUNTIME_PARAMS) or prm.name == "use_sim_time"]
         if fixed:
             return SetParametersResult(successful=False,
                                        reason=f"cannot change {', '.join(fixed)} at run time (restart the node)")
@@ -477,7 +507,7 @@ class SimBackendNode(Node):
             cylinder_from_parameters(merged)
             for s in STREAMS:
                 _fault_settings(merged, s)
-            timeout_to_ns(float(merged["command_timeout"]), "command_timeout")
+            command_timeout_ns(float(merged["command_timeout"]))
             timeout_to_ns(float(merged["lockstep_resend_timeout"]), "lockstep_resend_timeout")
             int(merged["fault_noise_seed"])
             _check_paused(bool(merged["paused"]), self.clock_mode)
@@ -504,7 +534,7 @@ class SimBackendNode(Node):
             active = {s: self.faults[s].settings for s in STREAMS if self.faults[s].active}
             self.get_logger().warning(f"fault injection: {active or 'off'}")
         if "command_timeout" in names:
-            ns = timeout_to_ns(float(p["command_timeout"]))
+            ns = command_timeout_ns(float(p["command_timeout"]))
             for b in self.commands.values():
                 b.timeout_ns = ns
         if "lockstep_resend_timeout" in names:
@@ -528,10 +558,13 @@ class SimBackendNode(Node):
         stale = [s for s in STREAMS if not self.commands[s].is_fresh(sim_ns)]
         faults = [s for s in STREAMS if self.faults[s].active]
         waiting = self.gate.pending if self.clock_mode == "lockstep" else []
+        conflicts = [self.arbiters[s].problem() or "" for s in STREAMS if self._arbitrate(s, publish=False)]
         status.level = DiagnosticStatus.WARN if (faults or stale) else DiagnosticStatus.OK
         status.message = ("fault injection on " + ", ".join(faults) if faults else
                           ("no fresh command on " + ", ".join(self._command_topics[s] for s in stale) if stale
                            else "running"))
+        if conflicts:
+            status.level, status.message = DiagnosticStatus.ERROR, "; ".join(conflicts)
         values = {
             "clock_mode": self.clock_mode, "paused": str(self._paused), "sim_time": f"{sim_ns / NS_PER_S:.6f}",
             "real_time_factor": f"{rtf:.3f}", "physics_steps": str(self.sim.steps),
@@ -543,6 +576,8 @@ class SimBackendNode(Node):
             values[f"{s}_commands_accepted"] = str(b.accepted)
             values[f"{s}_commands_malformed"] = str(b.rejected)
             values[f"{s}_last_malformed"] = b.last_error
+            values[f"{s}_command_publishers"] = str(self.arbiters[s].matched)
+            values[f"{s}_commands_ignored_conflict"] = str(self.arbiters[s].ignored)
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()

@@ -1,0 +1,82 @@
+"""Command arbitration: a device obeys its command topic only while exactly one publisher is on it (no rclpy).
+
+Anyone on the ROS domain can publish on ``/manus/joint_commands``; a second commander next to the
+driver would otherwise have its torques applied between the driver's. The backend (and the rule a
+lab bridge implements, see the README's hardware contract) counts the publishers *matched* on each
+command topic: with exactly one, its commands drive the device; with two or more, the device gets
+zero torque, its commands are ignored and the backend reports an ERROR naming the publishers'
+nodes, until the count is back to one. With none there is nothing to apply (and stale commands
+time out to zero torque anyway).
+
+:class:`CommandArbiter` holds that state for one topic; the node feeds it the matched count (from
+the subscription's matched event) and the publishers' node names (from the ROS graph, which may
+learn a new publisher's name a little after DDS has matched it).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Change:
+    """A change of a topic's arbitration: ``conflict`` began (True) or ended (False); ``text`` says so."""
+
+    conflict: bool
+    text: str
+
+
+class CommandArbiter:
+    """Whether one command topic may drive its device (see the module docstring).
+
+    Parameters
+    ----------
+    topic : the command topic (for messages)
+    device : what it drives (for messages), e.g. ``arm``
+    """
+
+    def __init__(self, topic: str, device: str) -> None:
+        self.topic = topic
+        self.device = device
+        self.matched = 0
+        self.nodes: tuple[str, ...] = ()
+        self.conflicts = 0
+        self.ignored = 0
+
+    @property
+    def conflict(self) -> bool:
+        """True while more than one publisher is matched: the device is held at zero torque."""
+        return self.matched > 1
+
+    @property
+    def allowed(self) -> bool:
+        """True while exactly one publisher is matched: its commands drive the device."""
+        return self.matched == 1
+
+    def set_nodes(self, nodes: Sequence[str]) -> None:
+        """The fully qualified names of the nodes publishing on the topic (from the ROS graph)."""
+        self.nodes = tuple(sorted(nodes))
+
+    def update(self, matched: int) -> Change | None:
+        """Take the current number of matched publishers; return the change of state, if any."""
+        if matched < 0:
+            raise ValueError(f"matched publisher count must be >= 0, got {matched}")
+        before = self.conflict
+        self.matched = int(matched)
+        if self.conflict and not before:
+            self.conflicts += 1
+            return Change(True, self.problem() or "")
+        if before and not self.conflict:
+            return Change(False, f"{self.topic}: {self.matched} publisher(s) now; {self.device} commands applied again")
+        return None
+
+    def problem(self) -> str | None:
+        """The ERROR text while in conflict (naming the publishers' nodes), else None."""
+        if not self.conflict:
+            return None
+        known = len(self.nodes)
+        names = ", ".join(self.nodes) if self.nodes else "not yet known"
+        more = f" (+{self.matched - known} not yet named)" if 0 < known < self.matched else ""
+        return (f"{self.matched} publishers on {self.topic} (nodes: {names}{more}): only one may command the "
+                f"{self.device}; {self.device} at zero torque until one remains")
