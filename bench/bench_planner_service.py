@@ -117,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
     node = rclpy.create_node("bench_planner_client", context=context, start_parameter_services=False)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
-    client = node.create_client(PlanGrasp, SERVICE, qos_profile=service_qos(100))
+    client = node.create_client(PlanGrasp, SERVICE, qos_profile=service_qos())
     trigger = node.create_client(Trigger, "/bench/trigger")
     times: dict[str, list[float]] = {}
     failures = 0

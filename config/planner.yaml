@@ -42,9 +42,11 @@ grasp_planner:
     # -- the node (service, markers, request checks) ----------------------------------------------
     service_name: ~/plan_grasp           # grasp_interfaces/srv/PlanGrasp (read-only at run time)
     marker_topic: ~/plan_markers         # visualization_msgs/MarkerArray of the last plan, transient local (read-only)
-    # History depth of the service's request reader and response writer (reliable, read-only). The
-    # ROS default, 10, can drop requests when more are outstanding at once.
-    service_qos_depth: 100
+    # History depth of the service's request reader and response writer (reliable, read-only).
+    # 0 = keep all: no request is dropped by a full history (reliable flow control holds the clients
+    # back instead; 8 clients x 200 requests at once lose none). A depth N > 0 drops requests when
+    # more than N are outstanding at once (the ROS default, 10; 100 lost 1,475 of those 1,600).
+    service_qos_depth: 0
     # Other names of world_frame accepted in requests (the same frame: the MIT-Manus base).
     # Requests in any other frame are refused; an empty frame_id means world_frame.
     frame_aliases: [manus_base]
@@ -53,6 +55,10 @@ grasp_planner:
     # still filled in, reachable false, reach_margin < 0); false = success true with a warning. With
     # alpha free the hand is rotated, which moves the CMC off the planar arm's fixed height.
     refuse_unreachable: true
+    # The planar MIT-Manus carries the hand at one orientation (the hand model's R_WH): a plan whose
+    # hand is rotated from it by more than this (alpha free: about x_H) is out of reach, whatever its
+    # CMC. Round-off slack only, in [0, 1) deg.
+    hand_rotation_tolerance_deg: 1.0e-6
     markers:
       default_object_height: 0.12        # m, cylinder marker height when the request's height is 0 (unknown)
       link_width: 0.012                  # m, finger link lines
@@ -69,7 +75,7 @@ grasp_plan:
     timeout: 5.0                         # s to wait for the service and its answer (--timeout)
     resend_after: 1.0                    # s: an unanswered request is sent again (a response is lost when the
                                          # server has not yet discovered the client, e.g. on a loaded machine)
-    # History depth of the client's response reader. With Fast DDS every client of a service receives
-    # every client's responses (the rmw keeps its own): with many clients at once, a reader of the
-    # default depth 10 can lose its own answer before it takes it.
-    qos_depth: 100
+    # History depth of the client's request writer and response reader; 0 = keep all. With Fast DDS
+    # every client of a service receives every client's responses (the rmw keeps its own): with many
+    # clients at once, a reader of the default depth 10 can lose its own answer before it takes it.
+    qos_depth: 0

@@ -55,7 +55,7 @@ def test_nodes_bind_no_address_but_loopback(ros_context, spin, node_process) -> 
     stamps: list[int] = []
     client.create_subscription(JointState, "/manus/joint_states", lambda m: stamps.append(stamp_to_ns(m.header.stamp)),
                                STATE_QOS)
-    planner = client.create_client(PlanGrasp, "/grasp_planner/plan_grasp", qos_profile=service_qos(100))
+    planner = client.create_client(PlanGrasp, "/grasp_planner/plan_grasp", qos_profile=service_qos())
     spin(client)
     # Lockstep advances only when both drivers answer the backend's states: all of them talk.
     assert wait_for(lambda: bool(stamps) and max(stamps) > 50_000_000, 90.0), (

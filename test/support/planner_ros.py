@@ -28,7 +28,7 @@ CASE_A_RADIUS = 0.0224
 class PlanClient:
     """Calls ``PlanGrasp`` on ``service``; ``call`` spins this client's own executor until the answer."""
 
-    def __init__(self, context: Any, service: str = SERVICE, name: str = "plan_client", depth: int = 100) -> None:
+    def __init__(self, context: Any, service: str = SERVICE, name: str = "plan_client", depth: int = 0) -> None:
         from grasp_planner.node import service_qos
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
@@ -36,7 +36,7 @@ class PlanClient:
         from grasp_interfaces.srv import PlanGrasp
 
         self.node = Node(name, context=context)
-        # As grasp-plan: a deep response history, or concurrent clients lose answers (node docstring).
+        # As grasp-plan: the documented QoS (keep all), or concurrent clients lose answers (node docstring).
         self.client = self.node.create_client(PlanGrasp, service, qos_profile=service_qos(depth))
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)

@@ -24,6 +24,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
 from grasp_common.arm_model import ArmModel
 from grasp_common.hand_model import JOINT_NAMES, LONG_FINGERS
+from grasp_common.text import quote
 from numpy.typing import ArrayLike, NDArray
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
@@ -122,7 +123,7 @@ def parse_request(request: Any, world_frame: str, known_frames: tuple[str, ...],
     frame = str(request.object_pose.header.frame_id) or world_frame
     if frame not in known_frames:
         raise RequestError(
-            f"unknown frame {frame!r} for the object's pose: the planner knows {', '.join(map(repr, known_frames))} "
+            f"unknown frame {quote(frame)} for the object's pose: the planner knows {', '.join(map(repr, known_frames))} "
             "(an empty frame_id means " + repr(world_frame) + ")"
         )
     pos = request.object_pose.pose.position
@@ -146,7 +147,7 @@ def parse_request(request: Any, world_frame: str, known_frames: tuple[str, ...],
     mode = str(request.alpha_mode)
     fingers = tuple(str(f) for f in request.fingers)
     if any(not f.strip() for f in fingers):
-        raise RequestError(f"empty finger name in the finger set {list(fingers)}; choose among "
+        raise RequestError(f"empty finger name in the finger set {quote(list(fingers))}; choose among "
                            f"{', '.join(LONG_FINGERS)}")
     return PlanRequest(
         center=np.array(center), orientation_xyzw=np.array(qn), axis=np.array(axis), radius=float(request.radius),

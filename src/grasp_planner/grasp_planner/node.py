@@ -15,10 +15,12 @@ right after the response has gone out (an executor task: no guard condition, whi
 EventsExecutor does not support). Works on the Single- and MultiThreadedExecutor and the
 EventsExecutor. All the logic lives in :mod:`grasp_planner.service`.
 
-QoS: the service uses :func:`service_qos` (reliable, ``service_qos_depth``). Clients should too
-(``grasp-plan`` does): with Fast DDS every client's response reader receives the responses to
-every client of the service and the rmw drops the others', so among many concurrent clients one
-that is slow to take its answers loses them when its history (the default depth 10) overflows.
+QoS: the service uses :func:`service_qos` (reliable; ``service_qos_depth`` 0 = keep all, the
+default: no request is ever dropped by a full history, reliable flow control holds the senders
+back instead; 8 clients x 200 requests at once lose none). Clients should use it too (``grasp-plan``
+does): with Fast DDS every client's response reader receives the responses to every client of the
+service and the rmw drops the others', so among many concurrent clients one that is slow to take
+its answers loses them when its history (the ROS default keeps 10) overflows.
 """
 
 from __future__ import annotations
@@ -44,10 +46,14 @@ from grasp_planner.settings import NODE_NAME
 READ_ONLY = ("service_name", "marker_topic", "service_qos_depth")
 
 
-def service_qos(depth: int) -> QoSProfile:
-    """QoS of the PlanGrasp service and its clients: reliable, volatile, keep last ``depth``."""
-    if isinstance(depth, bool) or not isinstance(depth, int) or depth < 1:
-        raise ValueError(f"the service QoS depth must be an integer >= 1, got {depth!r}")
+def service_qos(depth: int = 0) -> QoSProfile:
+    """QoS of the PlanGrasp service and its clients: reliable, volatile, keep all (``depth`` 0,
+    the documented QoS) or keep last ``depth``."""
+    if isinstance(depth, bool) or not isinstance(depth, int) or depth < 0:
+        raise ValueError(f"the service QoS depth must be an integer >= 0 (0 = keep all), got {depth!r}")
+    if depth == 0:
+        return QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from grasp_common.hand_model import LONG_FINGERS, HandModel
+from grasp_common.text import clip, quote
 from numpy.typing import ArrayLike, NDArray
 
 from grasp_planner.errors import FingerSetError
@@ -33,12 +34,12 @@ def check_fingers(fingers: tuple[str, ...] | list[str]) -> tuple[str, ...]:
     bad = [f for f in names if f not in LONG_FINGERS]
     if bad:
         raise FingerSetError(
-            f"unknown finger(s) {', '.join(map(repr, bad))} in the objective; choose among {', '.join(LONG_FINGERS)}"
+            f"unknown finger(s) {clip(', '.join(map(repr, bad)))} in the objective; choose among {', '.join(LONG_FINGERS)}"
         )
     if not names:
         raise FingerSetError(f"the objective needs at least one finger among {', '.join(LONG_FINGERS)}")
     if len(set(names)) != len(names):
-        raise FingerSetError(f"repeated finger in the objective's set {list(names)}")
+        raise FingerSetError(f"repeated finger in the objective's set {quote(list(names))}")
     return tuple(f for f in LONG_FINGERS if f in names)
 
 

@@ -35,6 +35,7 @@ from typing import Any, TypeVar
 import numpy as np
 from grasp_common.geometry import quat_from_matrix, rotation_x
 from grasp_common.hand_model import JOINT_NAMES, JOINTS, LONG_FINGERS, HandModel, load_hand
+from grasp_common.text import quote
 from numpy.typing import ArrayLike, NDArray
 
 from grasp_planner.errors import (
@@ -357,7 +358,7 @@ def _check_inputs(
     try:
         r = np.array(radii, dtype=float).reshape(-1)
     except (TypeError, ValueError):
-        raise InputShapeError(f"the radius must be a number in metres, got {radii!r}") from None
+        raise InputShapeError(f"the radius must be a number in metres, got {quote(radii)}") from None
     sizes = {c.shape[0], ax.shape[0], r.shape[0]}
     n = max(sizes)
     if n == 0 or not sizes <= {1, n}:
@@ -616,7 +617,7 @@ def _resolve(
     hd = hand if hand is not None else _load_hand(cfg.hand_file)
     mode = cfg.alpha_mode if alpha_mode is None else alpha_mode
     if mode not in ALPHA_MODES:
-        raise PlanningError(f"alpha_mode must be 'fixed' or 'free', got {mode!r}")
+        raise PlanningError(f"alpha_mode must be 'fixed' or 'free', got {quote(mode)}")
     bounds = _check_bounds(cfg.alpha_bounds if alpha_bounds is None else alpha_bounds)
     fs = _fingers(cfg.fingers if fingers is None else tuple(fingers))
     enf = cfg.enforce_limits if enforce_limits is None else bool(enforce_limits)
@@ -702,7 +703,7 @@ def plan_batch(
     r_max = max_radius(hd)
     for i in np.nonzero(r > r_max)[0][:1]:
         raise InvalidRadiusError(
-            f"the radius{_where(int(i), n)} {r[i]:.4f} m is too large for the hand to wrap: it encloses cylinders up "
+            f"the radius{_where(int(i), n)} {r[i]:.4g} m is too large for the hand to wrap: it encloses cylinders up "
             f"to r = {r_max:.4f} m (its {hd.reference_finger} finger, links tangent, must reach past the object's "
             "mid-plane through the axis)"
         )
@@ -811,7 +812,7 @@ def plan_grasp(
     if _ndim(axis_world, ax) != 1:
         raise InputShapeError(f"the object's axis must be a 3-vector, got shape {np.shape(axis_world)}")
     if _ndim(radius, rr) != 0:
-        raise InputShapeError(f"the radius must be a single number in metres, got {radius!r}")
+        raise InputShapeError(f"the radius must be a single number in metres, got {quote(radius)}")
     resolved = _resolve(hand, config, alpha_mode, alpha_bounds, fingers, enforce_limits, solver)
     plan = _plan_one(t_start, resolved, c, ax, rr)
     if plan is not None:

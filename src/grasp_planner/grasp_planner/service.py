@@ -29,6 +29,7 @@ from grasp_planner.conversions import (
 from grasp_planner.errors import PlanningError
 from grasp_planner.markers import MarkerStyle
 from grasp_planner.planner import GraspPlan, plan_grasp, prepare
+from grasp_planner.reachability import orientation_reach
 from grasp_planner.settings import NODE_NAME, PlannerConfig
 
 PARAMS_FILE = "planner.yaml"
@@ -54,6 +55,8 @@ class ServiceSettings:
     quaternion_tolerance : float
     refuse_unreachable : bool
         Answer plans the arm cannot reach with ``success`` false.
+    hand_rotation_tolerance : float
+        rad; a plan whose hand is rotated further from the arm's fixed orientation is out of reach.
     markers : MarkerStyle
     """
 
@@ -63,6 +66,7 @@ class ServiceSettings:
     known_frames: tuple[str, ...]
     quaternion_tolerance: float
     refuse_unreachable: bool
+    hand_rotation_tolerance: float
     markers: MarkerStyle
 
     @property
@@ -95,10 +99,14 @@ class ServiceSettings:
         refuse = params.get("refuse_unreachable")
         if not isinstance(refuse, bool):
             raise ConfigError(f"parameter 'refuse_unreachable' must be true or false, got {refuse!r}")
+        rot = params.get("hand_rotation_tolerance_deg")
+        if isinstance(rot, bool) or not isinstance(rot, (int, float)) or not (math.isfinite(rot) and 0 <= rot < 1):
+            raise ConfigError(f"parameter 'hand_rotation_tolerance_deg' must be a number in [0, 1) deg, got {rot!r}")
         hand = load_hand(config.hand_file)
         arm = load_arm(config.arm_file)
         return cls(config=config, hand=hand, arm=arm, known_frames=tuple(frames),
-                   quaternion_tolerance=float(tol), refuse_unreachable=refuse, markers=MarkerStyle.from_parameters(params))
+                   quaternion_tolerance=float(tol), refuse_unreachable=refuse,
+                   hand_rotation_tolerance=math.radians(rot), markers=MarkerStyle.from_parameters(params))
 
 
 @dataclass(frozen=True)
@@ -136,5 +144,6 @@ class PlannerService:
                               fingers=req.fingers, config=s.config)
         except PlanningError as exc:
             return Handled(failure_response(str(exc)))
-        reach = reach_of(s.arm, plan.cmc_world)
+        reach = orientation_reach(reach_of(s.arm, plan.cmc_world), s.hand.R_WH, plan.R_WH, plan.cmc_world, req.center,
+                                  s.hand_rotation_tolerance)
         return Handled(plan_response(plan, req, reach, s.refuse_unreachable), plan, req)

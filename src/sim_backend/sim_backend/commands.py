@@ -18,6 +18,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from grasp_common.text import quote
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
@@ -67,7 +68,7 @@ class CommandBuffer:
         for name, value in zip(names, eff, strict=True):
             i = self._index.get(name)
             if i is None:
-                return f"unknown joint {str(name)[:100]!r} (expected {', '.join(self.joint_names)})"
+                return f"unknown joint {quote(name)} (expected {', '.join(self.joint_names)})"
             if name in seen:
                 return f"joint {name!r} named twice"
             seen.add(name)

@@ -44,6 +44,7 @@ from grasp_common.ros import (
     run_node,
     stamp_to_ns,
 )
+from grasp_common.text import quote
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
@@ -469,7 +470,7 @@ class SimBackendNode(Node):
         frame = request.pose.header.frame_id
         if frame not in ("", self.frame_id):
             response.success = False
-            response.message = f"object pose must be in frame '{self.frame_id}' (or empty), got '{frame}'"
+            response.message = f"object pose must be in frame '{self.frame_id}' (or empty), got {quote(frame)}"
             return response
         pos = request.pose.pose.position
         ori = request.pose.pose.orientation
