@@ -70,6 +70,35 @@ def physics_rates(sim_seconds: float) -> dict[str, float]:
     return out
 
 
+# -- realtime pacing (moved here from the tests: a wall-clock figure) -----------------------------
+def realtime_tracking(domain: int, wall_seconds: float) -> tuple[float, str]:
+    """``clock_mode: realtime`` in one process: sim time advanced per wall second over ``wall_seconds``."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from sim_backend.node import SimBackendNode
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    ex = SingleThreadedExecutor(context=ctx)
+    try:
+        sim = SimBackendNode(context=ctx, parameter_overrides=[Parameter("clock_mode", value="realtime"),
+                                                               Parameter("hand_state_rate", value=250)])
+        ex.add_node(sim)
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:  # warm up (the pacer anchors at the first tick)
+            ex.spin_once(timeout_sec=0.01)
+        w0, s0 = time.monotonic(), sim.sim.time_ns
+        while time.monotonic() < w0 + wall_seconds:
+            ex.spin_once(timeout_sec=0.01)
+        w1, s1 = time.monotonic(), sim.sim.time_ns
+        return (s1 - s0) / 1e9 / (w1 - w0), f"backlog dropped {sim.pacer.slipped_ns / 1e6:.1f} ms"
+    finally:
+        ex.shutdown()
+        rclpy.try_shutdown(context=ctx)
+
+
 # -- 2. lockstep over DDS -----------------------------------------------------------------------
 def lockstep_rtf(domain: int, executor: str, scenario: str, sim_seconds: float) -> tuple[float, str]:
     """Real-time factor of a lockstep run in one process; returns (rtf, note)."""
@@ -162,6 +191,9 @@ def main(argv: list[str] | None = None) -> int:
         (f"physics steps/s, {phys['contacts']:.0f} links in contact (case A grasp)", f"{phys['contact']:,.0f}",
          f"= real-time factor {phys['contact'] / 1000:.1f} at 1 kHz"),
     ]
+    ratio, note = realtime_tracking(domain, 2.0)
+    rows.append(("realtime mode: sim s per wall s over 2 s (SingleThreadedExecutor)", f"{ratio:.4f}",
+                 f"target 1 +- 0.01; {note}"))
     runs = [("single", "idle"), ("events", "idle"), ("single", "contact"), ("events", "contact")]
     try:
         import dlr_hand_driver.node  # noqa: F401

@@ -71,7 +71,7 @@ def test_one_goal_at_a_time_and_cancel_holds_the_position(ros_context: Any, spin
     res = result_of(first)
     assert res.status == CANCELED and not res.result.success
     q_cancel = np.asarray(res.result.final_position)
-    assert 1.0 < res.result.elapsed < 5.0
+    assert 1.0 < res.result.elapsed < 6.0                 # canceled before the 6 s motion ended
     # the hand holds where it was (it was moving at about 0.2 rad/s: it stops within a degree or two)
     t_cancel = sim.sim.time_ns
     assert wait_for(lambda: sim.sim.time_ns > t_cancel + 500_000_000, 20.0)

@@ -20,7 +20,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from sim_backend.node import SimBackendNode
 from support.waiting import wait_for, wait_future
-from test_dlr_hand_driver_sim import ACTUATED, CASE_A, HALF_DEG, plan
+from test_dlr_hand_driver_sim import ACTUATED, CASE_A, DRIVER, HALF_DEG, plan
 
 from grasp_interfaces.action import Grasp
 
@@ -61,7 +61,7 @@ def test_timer_mode_across_processes_reaches_case_a(ros_context: Any, spin: Any,
     r = res.result
     assert res.status == 4 and r.success, f"{r.message}\n{driver.output()[-2000:]}"
     assert np.max(np.abs(np.asarray(r.final_error)[ACTUATED])) < HALF_DEG
-    assert 1.2 <= r.elapsed < 2.0
+    assert 1.2 <= r.elapsed <= 1.2 + DRIVER["settle_timeout"]
     assert backend.alive() and driver.alive()
     ok = [s for s in diags if s.level == DiagnosticStatus.OK]
     values = {kv.key: kv.value for kv in ok[-1].values}

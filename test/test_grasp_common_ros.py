@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
 import time
@@ -38,10 +40,9 @@ def test_a_node_serves_on_every_executor_and_stops_on_sigint(kind: str, node_pro
     client = client_node.create_client(SetObject, "/sim_backend/set_object")
     try:
         assert client.wait_for_service(timeout_sec=30.0), proc.output()
-        t0 = time.monotonic()
-        code = proc.stop()
+        os.killpg(proc.proc.pid, signal.SIGINT)   # SIGINT alone (no SIGTERM follows) ends it, cleanly
+        code = proc.proc.wait(timeout=120.0)
         assert code == 0, proc.output()
-        assert time.monotonic() - t0 < 10.0       # SIGINT alone ended it
     finally:
         client_node.destroy_node()
 
