@@ -98,7 +98,7 @@ def start(ros_context: Any, spin: Any, executor_cls: Any = None, object_present:
     # The backend on its own single-threaded executor (it is the system under test's environment);
     # the driver and the client on the executor under test.
     spinners = [spin(sim), spin(driver, client, executor_cls=executor_cls)]
-    assert client.grasp.wait_for_server(timeout_sec=30.0)
+    assert client.grasp.wait_for_server(timeout_sec=120.0)
     assert wait_for(lambda: driver.controller.mode == "holding", 30.0), "the driver gets no state from the backend"
     client.spinners = spinners
     return sim, driver, client

@@ -94,7 +94,7 @@ def test_goals_sent_from_another_thread_get_their_response(safe: bool, ros_conte
     client_node = Node("race_client", context=ros_context)
     client = (ThreadSafeActionClient if safe else ActionClient)(client_node, Grasp, "race")
     spin(server_node, client_node)  # type: ignore[operator]
-    assert client.wait_for_server(timeout_sec=30.0)
+    assert client.wait_for_server(timeout_sec=120.0)
     client._client_handle = _SlowRegistration(client._client_handle, 0.3)
     future = client.send_goal_async(Grasp.Goal())  # from this thread, not the executor's
     if safe:

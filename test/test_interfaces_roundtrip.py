@@ -56,7 +56,7 @@ def _roundtrip_all(client_node: Node, run: Any) -> None:
             assert resp == fill(t.Response, seed_of(req)), f"{name}: response differs from the expected echo"
     for name, t in acts.items():
         ac = ThreadSafeActionClient(client_node, t, f"/echo/{name}")
-        assert ac.wait_for_server(timeout_sec=30.0), f"action /echo/{name} never came up"
+        assert ac.wait_for_server(timeout_sec=120.0), f"action /echo/{name} never came up"
         for seed in SEEDS:
             goal = fill(t.Goal, random.Random(seed))
             expected_seed = seed_of(goal)

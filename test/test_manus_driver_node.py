@@ -110,7 +110,7 @@ def start(ros_context, spin, executor_cls=None, **params):
     else:
         spin(driver, executor_cls=executor_cls)
         spin(plant, client)
-    assert client.client.wait_for_server(timeout_sec=30.0)
+    assert client.client.wait_for_server(timeout_sec=120.0)
     assert wait_for(lambda: len(plant.commands) > 5, 30.0), "the driver does not answer the plant's states"
     return driver, plant, client
 

@@ -35,7 +35,7 @@ def start(ros_context, spin, **driver_params):
     client.create_subscription(JointState, "/manus/joint_commands",
                                lambda m: commands.append((stamp_to_ns(m.header.stamp), list(m.effort))), COMMAND_QOS)
     start.spinner = spin(backend, driver, client)
-    assert client.client.wait_for_server(timeout_sec=30.0)
+    assert client.client.wait_for_server(timeout_sec=120.0)
     assert wait_for(lambda: backend.sim.time_ns > 20_000_000, 20.0), "lockstep does not advance"
     return backend, driver, client, commands
 

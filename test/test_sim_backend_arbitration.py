@@ -106,6 +106,8 @@ def test_parameters_that_would_outlive_a_command_or_move_the_clock_are_refused(r
         assert sim.commands["arm"].timeout_ns == 50 * MS and sim.get_parameter("command_timeout").value == 0.05
         assert sim.set_parameters([Parameter("command_timeout", value=1.0)])[0].successful
         assert sim.commands["hand"].timeout_ns == 1000 * MS
+        res = sim.set_parameters([Parameter("fault_noise_seed", value=-1)])[0]
+        assert not res.successful and "fault_noise_seed" in res.reason
         res = sim.set_parameters([Parameter("use_sim_time", value=True)])[0]
         assert not res.successful and "use_sim_time" in res.reason
         assert sim.get_parameter("use_sim_time").value is False

@@ -510,7 +510,8 @@ class SimBackendNode(Node):
                 _fault_settings(merged, s)
             command_timeout_ns(float(merged["command_timeout"]))
             timeout_to_ns(float(merged["lockstep_resend_timeout"]), "lockstep_resend_timeout")
-            int(merged["fault_noise_seed"])
+            if int(merged["fault_noise_seed"]) < 0:
+                raise ValueError(f"fault_noise_seed must be an integer >= 0, got {merged['fault_noise_seed']}")
             _check_paused(bool(merged["paused"]), self.clock_mode)
         except (ValueError, TypeError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
