@@ -97,6 +97,20 @@ def test_case_a_recording_regenerates_the_report(case_a: tuple[int, Path, dict[s
     assert _strip_run(json.loads(res.stdout)) == _strip_run(report)
 
 
+def test_case_a_recording_is_on_sim_time_alone(case_a: tuple[int, Path, dict[str, Any]]) -> None:
+    """Every recorded message's log time lies within the trial's sim time, stamp 0 included: one time base."""
+    from grasp_trial.recording import read_recording
+
+    rec = read_recording(case_a[1] / "trial.mcap")
+    end = next(json.loads(m.data) for _, m in rec.messages("/trial/events") if json.loads(m.data)["event"] == "end")
+    end_ns = round(end["t_s"] * 1e9) + 100_000_000  # the last states may run a few cycles past the last /clock
+    assert 4.2 < end["t_s"] < 60.0  # sim s: the motion and the start-up, never a wall-clock date
+    for topic in rec.topics:
+        times = [t for t, _ in rec.messages(topic)]
+        assert 0 <= min(times) and max(times) <= end_ns, (topic, min(times), max(times), end_ns)
+    assert {"/diagnostics", "/clock", "/grasp_planner/plan_markers", "/trial/events"} <= rec.topics.keys()
+
+
 def test_case_a_plots_are_png(case_a: tuple[int, Path, dict[str, Any]]) -> None:
     import matplotlib.image as mpimg
 

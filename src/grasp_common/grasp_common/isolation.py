@@ -60,3 +60,12 @@ def isolate(environ: dict[str, str] | None = None) -> int:
     env.pop("ROS_STATIC_PEERS", None)
     env.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="grasp-roslog-"))
     return dom
+
+
+def domain_description(isolated: int | None = None, environ: dict[str, str] | None = None) -> str:
+    """``ROS_DOMAIN_ID=37 (isolated)`` for a domain this run reserved, else the environment's
+    (``ROS_DOMAIN_ID=0 (from the environment)``): what a command prints so that others can watch it."""
+    if isolated is not None:
+        return f"ROS_DOMAIN_ID={isolated} (isolated)"
+    env = os.environ if environ is None else environ
+    return f"ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID') or '0'} (from the environment)"

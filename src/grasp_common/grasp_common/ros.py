@@ -20,6 +20,7 @@ from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.action import ActionClient
 from rclpy.context import Context
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -304,7 +305,7 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None, *,
         spin_until_shutdown(executor, context)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ConfigError, ValueError) as exc:
+    except (ConfigError, ValueError, ParameterException) as exc:  # e.g. -p kp:=abc: one line naming it
         print(f"error: {exc}", file=sys.stderr)
         code = 2
     finally:

@@ -1,5 +1,18 @@
 """Starting the suite's nodes without ``ros2 launch``: in this process, or one process per node.
 
+A lab's own program or test can use it as the trial does::
+
+    from grasp_trial.bringup import Bringup
+
+    bringup = Bringup(mode="lockstep", paused=False)   # backend, planner, both drivers
+    bringup.start([lambda ctx: MyNode(context=ctx)])   # extra nodes of yours, spun with them
+    try:
+        ...                                            # plan, send Reach and Grasp goals
+    finally:
+        bringup.stop()
+
+(``grasp_trial.testing`` wraps this as pytest fixtures.)
+
 Modes (``Bringup.mode``):
 
 - ``lockstep``: simulation backend in lockstep, drivers triggered by each state (deterministic,
@@ -37,14 +50,33 @@ def node_overrides(mode: str) -> dict[str, dict[str, Any]]:
         raise ValueError(f"unknown mode {mode!r}; expected one of {MODES}")
     if mode == "lockstep":
         driver = {"trigger": "state", "use_sim_time": True}
-        # paused: the executive resumes the backend once its goals are placed (a run-independent start)
-        return {"sim_backend": {"clock_mode": "lockstep", "paused": True}, "manus_driver": dict(driver),
+        return {"sim_backend": {"clock_mode": "lockstep"}, "manus_driver": dict(driver),
                 "dlr_hand_driver": dict(driver), "grasp_planner": {}}
     if mode == "realtime":
         driver = {"trigger": "timer", "use_sim_time": True}
         return {"sim_backend": {"clock_mode": "realtime"}, "manus_driver": dict(driver),
                 "dlr_hand_driver": dict(driver), "grasp_planner": {}}
     return {"manus_driver": {"trigger": "timer"}, "dlr_hand_driver": {"trigger": "timer"}, "grasp_planner": {}}
+
+
+def node_names(mode: str) -> list[str]:
+    """The names of the nodes a mode starts (``sim_backend`` only in simulation)."""
+    return list(node_overrides(mode))
+
+
+def node_parameter_defaults(names: list[str]) -> dict[str, dict[str, Any]]:
+    """Per node name, its declared parameters with their defaults (its file in config/)."""
+    from dlr_hand_driver import settings as hand
+    from grasp_common.config import node_parameters
+    from grasp_planner import settings as planner
+    from grasp_planner import service as planner_service
+    from manus_driver import node as manus
+    from sim_backend import node as backend
+
+    files = {"sim_backend": backend.PARAMS_FILE, "grasp_planner": planner_service.PARAMS_FILE,
+             "manus_driver": manus.PARAMS_FILE, "dlr_hand_driver": hand.PARAMS_FILE, "trial_executive": "trial.yaml"}
+    sections = {"grasp_planner": planner.NODE_NAME}
+    return {n: node_parameters(files[n], sections.get(n, n)) for n in names}
 
 
 def _factories() -> dict[str, tuple[Any, str]]:
@@ -95,10 +127,28 @@ class Bringup:
     executor : str
         Executor of this process (``events``, ``single``, ``multi``).
     overrides : dict
-        Extra parameters per node name, on top of the mode's.
+        Extra parameters per node name, on top of the mode's (they win over ``ros_args``).
+    log_dir : Path, optional
+        Where the node processes' logs go (``<node>.log``; ``processes`` only).
     log_level : str, optional
         The in-process nodes' log level (``--ros-args --log-level``), e.g. ``warn`` for quiet runs;
         nodes in processes log in full to their files in ``log_dir``.
+    paused : bool
+        Simulation only: start the backend paused (``paused`` parameter). Nothing moves (no goal
+        finishes) until someone sets ``paused`` to false on ``/sim_backend``; the trial does this
+        to place its scene, plan and goals at sim time 0. Default false: running at once.
+    ros_args : list of str
+        ROS arguments for every node (what follows ``--ros-args``: ``-p NAME:=VALUE``,
+        ``-p NODE:NAME:=VALUE``, ``--params-file FILE``), in this process and in the node processes.
+
+    Attributes
+    ----------
+    context : rclpy.context.Context
+        The context of this process's nodes (initialized by :meth:`start`).
+    nodes : list of Node
+        This process's nodes, once started.
+    error : BaseException or None
+        What stopped the executor thread, if anything did.
     """
 
     mode: str = "lockstep"
@@ -107,6 +157,8 @@ class Bringup:
     overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
     log_dir: Path | None = None
     log_level: str | None = None
+    paused: bool = False
+    ros_args: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.context = Context()
@@ -118,10 +170,13 @@ class Bringup:
         self._executor: Any = None
 
     def node_names(self) -> list[str]:
-        return list(node_overrides(self.mode))
+        """The names of the nodes this mode starts (``sim_backend`` only in simulation)."""
+        return node_names(self.mode)
 
     def _params(self, name: str) -> dict[str, Any]:
         params = dict(node_overrides(self.mode).get(name, {}))
+        if name == "sim_backend":
+            params["paused"] = bool(self.paused)
         params.update(self.overrides.get(name, {}))
         return params
 
@@ -131,7 +186,7 @@ class Bringup:
         ``extra_nodes`` are callables ``f(context) -> Node`` for nodes that live in this process
         whatever the mode (the trial executive).
         """
-        rclpy.init(args=["--ros-args", *self._log_args()], context=self.context)
+        rclpy.init(args=["--ros-args", *self._log_args(), *self.ros_args], context=self.context)
         factories = _factories()
         for name in self.node_names():
             cls, script = factories[name]
@@ -151,10 +206,12 @@ class Bringup:
 
     def _launch(self, name: str, script: str, params: dict[str, Any]) -> None:
         exe = Path(sys.executable).parent / script
-        cmd = [str(exe) if exe.exists() else script, "--ros-args"]  # full logs: they go to files
+        cmd = [str(exe) if exe.exists() else script, "--ros-args", *self.ros_args]  # full logs: they go to files
         for k, v in params.items():
             value = str(v).lower() if isinstance(v, bool) else str(v)
             cmd += ["-p", f"{k}:={value}"]
+        if self.log_dir:
+            self.log_dir.mkdir(parents=True, exist_ok=True)
         log = open(self.log_dir / f"{name}.log", "wb") if self.log_dir else subprocess.DEVNULL
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ),
                                 start_new_session=True, preexec_fn=_die_with_parent(os.getpid()))

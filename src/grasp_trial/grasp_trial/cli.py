@@ -1,6 +1,7 @@
 """``reach-and-grasp``: the paper's experiment in one command, and its report from a recording.
 
     reach-and-grasp [--case A | --trial FILE] [--realtime | --hardware] [--processes] [--output DIR]
+                    [--params-file FILE] [--ros-args -p NAME:=VALUE ...]
     reach-and-grasp report RECORDING.mcap [--output DIR]
 
 Exit status: 0 when every phase succeeded, 1 when a phase failed (the phase and the reason are
@@ -20,6 +21,7 @@ from typing import Any
 
 from grasp_common.config import ConfigError, node_parameters
 
+from grasp_trial.node_args import split_ros_args
 from grasp_trial.trial_config import TrialConfig, case_path, load_trial
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
@@ -33,7 +35,10 @@ def _parser() -> argparse.ArgumentParser:
                     "reached values with plots and an MCAP recording. "
                     "'reach-and-grasp report RECORDING.mcap' rebuilds the report from a recording.",
         epilog="Trials are YAML files in config/trials/ (case_A, case_B, case_C, case_A_little); copy one to "
-               "make your own. Exit status: 0 success, 1 a phase failed, 2 usage or configuration error.")
+               "make your own. Node parameters: --ros-args -p NAME:=VALUE (every node that has it), "
+               "-p NODE:NAME:=VALUE, --params-file FILE (sections by node name: manus_driver, dlr_hand_driver, "
+               "sim_backend, grasp_planner, trial_executive, or /** for all), checked before any node starts. "
+               "Exit status: 0 success, 1 a phase failed, 2 usage or configuration error.")
     which = p.add_mutually_exclusive_group()
     which.add_argument("--case", default=None, help="a named case from config/trials/ (default: A)")
     which.add_argument("--trial", type=Path, default=None, help="a trial YAML file")
@@ -50,6 +55,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--isolated", action="store_true",
                    help="keep DDS on loopback in a ROS domain of its own (reserved), so that the trial neither "
                         "sees nor disturbs other graphs; scripts/trial sets it for simulated runs")
+    p.add_argument("--params-file", action="append", default=[], metavar="FILE",
+                   help="a ROS parameter file for the trial's nodes (sections by node name, /** for all); repeatable")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("-q", "--quiet", action="store_true", help="only the report: no progress lines, node logs from warnings up")
     return p
@@ -93,31 +100,38 @@ def write_report(recording: Path, output: Path, *, plots: bool = True, quiet: bo
     return report
 
 
-def _run(args: argparse.Namespace) -> int:
+def _run(args: argparse.Namespace, ros_args: list[str]) -> int:
     from grasp_common.arm_model import load_arm
+    from grasp_common.isolation import domain_description
+    from rclpy.exceptions import ParameterException
     from rclpy.task import Future
 
-    from grasp_trial.bringup import Bringup
+    from grasp_trial.bringup import Bringup, node_names, node_parameter_defaults
     from grasp_trial.executive import TrialExecutive, TrialFailure
+    from grasp_trial.node_args import check_parameters, parse_node_args
     from grasp_trial.recording import Recorder
 
     trial = load_trial(args.trial if args.trial else case_path(args.case or "A"))
+    mode = "hardware" if args.hardware else ("realtime" if args.realtime else "lockstep")
+    node_args = parse_node_args(ros_args, args.params_file)  # checked before any node starts (ConfigError: exit 2)
+    check_parameters(node_args, node_parameter_defaults([*node_names(mode), "trial_executive"]))
+    domain = None
     if args.isolated:
         from grasp_common.isolation import isolate
 
-        isolate()
+        domain = isolate()
     arm = load_arm()
-    mode = "hardware" if args.hardware else ("realtime" if args.realtime else "lockstep")
     output = args.output or _default_output(trial)
     output.mkdir(parents=True, exist_ok=True)
-    (output / "logs").mkdir(exist_ok=True)
     settings = node_parameters("trial.yaml", "trial_executive")
     recorder = Recorder(output / "trial.mcap", deferred=True)
     run_info = {"mode": mode, "processes": bool(args.processes), "executor": args.executor}
     # lockstep: /clock every Nth cycle only (the state-triggered drivers take their time from the states)
     overrides = {"sim_backend": {"lockstep_clock_every": int(settings["lockstep_clock_every"])}} if mode == "lockstep" else {}
-    bringup = Bringup(mode=mode, processes=args.processes, executor=args.executor, log_dir=output / "logs",
-                      log_level="warn" if args.quiet else None, overrides=overrides)
+    # The backend starts paused in lockstep: the executive resumes it once its goals are placed.
+    bringup = Bringup(mode=mode, processes=args.processes, executor=args.executor,
+                      log_dir=output / "logs" if args.processes else None, log_level="warn" if args.quiet else None,
+                      overrides=overrides, paused=mode == "lockstep", ros_args=node_args.ros_args)
     holder: dict[str, TrialExecutive] = {}
 
     def make_executive(ctx: Any) -> TrialExecutive:
@@ -131,10 +145,10 @@ def _run(args: argparse.Namespace) -> int:
     sim0: int | None = None
     try:
         say(f"[start] trial {trial.name} ({mode}{', one process per node' if args.processes else ''}); "
-            f"output {output}")
+            f"{domain_description(domain)}; output {output}")
         try:
             bringup.start([make_executive])
-        except (ValueError, ConfigError) as exc:  # a node refused its parameters (config/, --ros-args)
+        except (ValueError, ConfigError, ParameterException) as exc:  # a node refused its parameters
             raise TrialFailure("ready", f"a node could not start: {exc}") from exc
         exe = holder["x"]
         deadline = time.monotonic() + settings["ready_timeout"]
@@ -239,8 +253,9 @@ def main(argv: list[str] | None = None) -> int:
             return _report(argv[1:])
         if argv and argv[0] == "run":
             argv = argv[1:]
-        args = _parser().parse_args(argv)
-        return _run(args)
+        own, ros_args = split_ros_args(argv)
+        args = _parser().parse_args(own)
+        return _run(args, ros_args)
     except ConfigError as exc:
         print(f"reach-and-grasp: {exc}", file=sys.stderr)
         return EXIT_USAGE

@@ -2,8 +2,10 @@
 
 The trial runs as one coroutine on the executor (``run_trial``): it awaits the planner's service
 and the drivers' actions, so it works on any executor, with the other nodes in the same process or
-in their own. In simulation the reach is scheduled at a start time on the control grid and the grasp
-at exactly ``reach start + duration + settle``, so that a lockstep trial is deterministic.
+in their own. The reach is scheduled at a start time on the control grid of the trial's clock (sim
+time, or on the hardware the node clock the drivers share); in simulation the grasp at exactly
+``reach start + duration + settle``, so that a lockstep trial is deterministic, on the hardware a
+start lead after the reach's success. Every event and recorded message is on that one clock.
 """
 
 from __future__ import annotations
@@ -167,14 +169,15 @@ class TrialExecutive(Node):
             if is_stream and stamp is not None:
                 self._stream_stamps[topic] = stamp
             if self.recorder is not None:
-                t = stamp if stamp else self.now_ns()
+                # a stamp of 0 is sim time 0, not a missing stamp: one time base for the whole recording
+                t = stamp if stamp is not None else self.now_ns()
                 self.recorder.write(topic, type_name, data, t)
         return cb
 
     def now_ns(self) -> int:
-        """Trial time: simulation time (from /clock) in simulation, the node clock otherwise."""
-        if self.simulation and self.sim_now_ns is not None:
-            return self.sim_now_ns
+        """Trial time: simulation time (from /clock; 0 before the first) in simulation, the node clock otherwise."""
+        if self.simulation:
+            return self.sim_now_ns if self.sim_now_ns is not None else 0
         return self.get_clock().now().nanoseconds
 
     def have_states(self) -> bool:
@@ -224,6 +227,10 @@ class TrialExecutive(Node):
     def _aligned(self, t_ns: int) -> int:
         grid = int(round(self.p["start_grid"] * NS))
         return -(-t_ns // grid) * grid
+
+    def _start_time(self) -> int:
+        """A goal's start time: ``start_lead`` from now on the trial's clock, on the ``start_grid``."""
+        return self._aligned(self.now_ns() + int(self.p["start_lead"] * NS))
 
     def _cmc_now(self) -> np.ndarray | None:
         st = self.latest_arm_state()
@@ -311,19 +318,25 @@ class TrialExecutive(Node):
             if not res.success:
                 raise TrialFailure("home", res.message)
         # -- reach (+ settle), and the grasp scheduled right after it in simulation
-        start_ns = self._aligned(self.now_ns() + int(self.p["start_lead"] * NS)) if self.simulation else 0
+        # Every goal starts at a time given on the trial's clock (sim time, or the node clock that the
+        # drivers share on the hardware), so that the report knows when each motion began.
+        start_ns = self._start_time()
         reach_goal = Reach.Goal(duration=tr.reach_duration, settle_time=tr.settle_time, start_time=ns_to_stamp(start_ns))
         self.motion_start_ns = start_ns if self.simulation else None
         if not self.simulation:
-            self.motion_start_wall = time.monotonic()
+            self.motion_start_wall = time.monotonic() + (start_ns - self.now_ns()) / NS
         reach_goal.target.header.frame_id = self.p["world_frame"]
         reach_goal.target.point.x, reach_goal.target.point.y, reach_goal.target.point.z = (float(v) for v in cmc)
         start_cmc_now = self._cmc_now()
         self._enter("reach", tr.reach_duration + tr.settle_time)
         self._last_progress = -math.inf
 
+        reach_feedback: dict[str, list[float]] = {"elapsed_s": [], "error_m": []}
+
         def reach_fb(msg: Any) -> None:
             fb = msg.feedback
+            reach_feedback["elapsed_s"].append(float(fb.elapsed))   # the driver's own tracking error, for the plot
+            reach_feedback["error_m"].append(float(fb.error))
             self._progress(fb.phase or "reach", fb.elapsed, f"tracking error {1e3 * fb.error:6.2f} mm")
 
         reach_handle = await self._goal(self.reach_client, reach_goal, "reach", reach_fb)
@@ -348,8 +361,8 @@ class TrialExecutive(Node):
             grasp_handle = await self._goal(self.grasp_client, grasp_goal, "grasp", grasp_fb)
         await self._resume("reach")
         reach_res = (await reach_handle.get_result_async()).result
-        end_ns = start_ns + int(round(reach_res.elapsed * NS)) if self.simulation else self.now_ns()
-        self.event("reach_result", end_ns=end_ns, end_s=end_ns / NS, **_result_dict(reach_res))
+        end_ns = start_ns + int(round(reach_res.elapsed * NS))
+        self.event("reach_result", end_ns=end_ns, end_s=end_ns / NS, feedback=reach_feedback, **_result_dict(reach_res))
         if not reach_res.success:
             if grasp_handle is not None:
                 await grasp_handle.cancel_goal_async()
@@ -358,18 +371,19 @@ class TrialExecutive(Node):
         # -- grasp
         self._enter("grasp", tr.grasp_duration)
         self._last_progress = -math.inf
-        if grasp_handle is None:
-            grasp_start_ns = self.now_ns()
+        if grasp_handle is None:   # hardware: the hand closes once the reach has succeeded
+            grasp_start_ns = self._start_time()
+            grasp_goal.start_time = ns_to_stamp(grasp_start_ns)
             grasp_handle = await self._goal(self.grasp_client, grasp_goal, "grasp", grasp_fb)
         self.event("grasp_goal", start_ns=grasp_start_ns, start_s=grasp_start_ns / NS, duration_s=tr.grasp_duration,
                    target=dict(zip(grasp_goal.target.name, grasp_goal.target.position, strict=True)))
         grasp_res = (await grasp_handle.get_result_async()).result
         self.motion_end_wall = time.monotonic()
-        grasp_end_ns = (grasp_start_ns + int(round(grasp_res.elapsed * NS))) if self.simulation else self.now_ns()
+        grasp_end_ns = grasp_start_ns + int(round(grasp_res.elapsed * NS))
         self.event("grasp_result", end_ns=grasp_end_ns, end_s=grasp_end_ns / NS, **_result_dict(grasp_res))
         self.end_ns = grasp_end_ns
         if self.motion_start_wall is not None:
-            self.run_info["motion_sim_s"] = round((grasp_end_ns - start_ns) / NS, 3) if self.simulation else None
+            self.run_info["motion_sim_s"] = round((grasp_end_ns - start_ns) / NS, 3)   # trial clock (sim or node)
             self.run_info["motion_wall_s"] = round(self.motion_end_wall - self.motion_start_wall, 3)
         if not grasp_res.success:
             raise TrialFailure("grasp", grasp_res.message)

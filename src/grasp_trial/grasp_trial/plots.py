@@ -113,7 +113,10 @@ def plot_arm(data: TrialData, arm: ArmModel, path: Path) -> Path:
         ax2.plot(tr["t"], tr["desired_speed"], "k--", label="quintic")
         ax2.plot(tr["t"], tr["speed"], color="tab:blue", label="measured")
         ax2b = ax2.twinx()
-        ax2b.plot(tr["t"], 1e3 * tr["error"], color="tab:red", lw=0.8, label="tracking error")
+        if "driver_error" in tr:  # as the driver computed it, from its feedback
+            ax2b.plot(tr["driver_t"], 1e3 * tr["driver_error"], color="tab:red", lw=0.8, label="tracking error (driver)")
+        else:
+            ax2b.plot(tr["t"], 1e3 * tr["error"], color="tab:red", lw=0.8, label="tracking error")
         ax2b.set_ylabel("tracking error (mm)", color="tab:red")
         ax2.set_xlabel("time since the reach started (s)")
         ax2.set_ylabel("CMC speed (m/s)")

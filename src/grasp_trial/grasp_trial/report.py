@@ -137,13 +137,22 @@ def arm_tracking(data: TrialData, arm: ArmModel) -> dict[str, Any]:
     t = data.arm.t[mask]
     cmc = np.array([arm.ee_to_cmc(arm.fk(q)) for q in data.arm.position[mask]])
     start = np.asarray(reach["start_cmc"], dtype=float)
+    result = data.events.get("reach_result", {})
+    driver_start = np.asarray(result.get("start_position") or [math.nan] * 3, dtype=float)
+    if result.get("elapsed", 0.0) > 0.0 and np.all(np.isfinite(driver_start[:2])):
+        start = driver_start  # where the driver's line began (measured at its first cycle)
     target = np.asarray(reach["target"], dtype=float)
     traj = PolynomialTrajectory(start[:2], target[:2], duration, "quintic", t0)
     p_des, v_des, _ = traj.sample_many(t)
     dt = np.gradient(t) if t.size > 1 else np.ones_like(t)
     speed = np.linalg.norm(np.gradient(cmc[:, :2], axis=0), axis=1) / np.maximum(dt, 1e-12) if t.size > 1 else np.zeros(t.size)
-    return {"t": t - t0, "cmc": cmc, "desired": p_des, "speed": speed, "desired_speed": np.linalg.norm(v_des, axis=1),
-            "error": np.linalg.norm(p_des - cmc[:, :2], axis=1)}
+    out = {"t": t - t0, "cmc": cmc, "desired": p_des, "speed": speed, "desired_speed": np.linalg.norm(v_des, axis=1),
+           "error": np.linalg.norm(p_des - cmc[:, :2], axis=1)}
+    fb = result.get("feedback") or {}
+    if fb.get("elapsed_s"):  # the tracking error as the driver computed it (its action feedback)
+        out["driver_t"] = np.asarray(fb["elapsed_s"], dtype=float)
+        out["driver_error"] = np.asarray(fb["error_m"], dtype=float)
+    return out
 
 
 def command_gaps(times: Array, start: float, end: float) -> dict[str, float | int]:

@@ -545,7 +545,7 @@ class SimBackendNode(Node):
             values[f"{s}_last_malformed"] = b.last_error
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.stamp = ns_to_stamp(sim_ns)  # sim time, as every other message of the backend
         self._diag_pub.publish(msg)
 
 
