@@ -19,12 +19,30 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from grasp_common.isolation import isolate
+from grasp_common.isolation import domain_description, isolate
 from support.processes import NodeProcess, ros_environment
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN_ID = isolate()
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+def pytest_report_header(config: pytest.Config) -> str:
+    """The ROS domain of this session (scripts/test prints it), so that another tool can watch the tests."""
+    workers = " (each pytest-xdist worker reserves its own: see the summary)" if config.getoption("numprocesses", None) else ""
+    return f"ROS: {domain_description(DOMAIN_ID)}{workers}"
+
+
+def pytest_sessionfinish(session: pytest.Session) -> None:
+    workeroutput = getattr(session.config, "workeroutput", None)
+    if workeroutput is not None:  # an xdist worker: tell the controller its domain
+        workeroutput["ros_domain"] = DOMAIN_ID
+
+
+def pytest_testnodedown(node: Any, error: Any) -> None:
+    domain = getattr(node, "workeroutput", {}).get("ros_domain")
+    if domain is not None:
+        print(f"\n[test] worker {node.gateway.id}: ROS_DOMAIN_ID={domain} (isolated)", file=sys.stderr)
 
 
 @pytest.fixture(scope="session")

@@ -66,10 +66,11 @@ def node_names(mode: str) -> list[str]:
 
 def node_parameter_defaults(names: list[str]) -> dict[str, dict[str, Any]]:
     """Per node name, its declared parameters with their defaults (its file in config/)."""
-    from dlr_hand_driver import settings as hand
     from grasp_common.config import node_parameters
-    from grasp_planner import settings as planner
+
+    from dlr_hand_driver import settings as hand
     from grasp_planner import service as planner_service
+    from grasp_planner import settings as planner
     from manus_driver import node as manus
     from sim_backend import node as backend
 

@@ -1,0 +1,81 @@
+"""docs/hardware.md is enough to write a bridge: a reference bridge written from it alone runs a ``--hardware`` trial.
+
+The bridge (test/support/reference_bridge.py) imports message types only. It runs in a process of
+its own, on the wall clock, as a lab's bridge would; the trial runs in ``--hardware`` mode (no
+simulation backend, the drivers on their 500 Hz timers). The report must be on the trial's clock,
+relative to the reach's start, with every field filled.
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+from support.waiting import wait_for
+
+BRIDGE = Path(__file__).parent / "support" / "reference_bridge.py"
+
+
+def test_the_bridge_imports_message_types_only() -> None:
+    tree = ast.parse(BRIDGE.read_text())
+    modules = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    modules |= {n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
+    project = {"grasp_common", "grasp_planner", "grasp_trial", "manus_driver", "dlr_hand_driver", "sim_backend", "support"}
+    assert not {m.split(".")[0] for m in modules} & project
+    assert {m for m in modules if m.endswith(".msg")} == {"sensor_msgs.msg"}
+
+
+def _nulls(x: Any, path: str = "") -> list[str]:
+    if x is None:
+        return [path]
+    if isinstance(x, dict):
+        return [p for k, v in x.items() for p in _nulls(v, f"{path}.{k}")]
+    if isinstance(x, list):
+        return [p for i, v in enumerate(x) for p in _nulls(v, f"{path}[{i}]")]
+    return []
+
+
+@pytest.mark.xdist_group("wall_clock")
+def test_a_hardware_trial_against_the_reference_bridge(node_process: Any, tmp_path: Path) -> None:
+    from grasp_common.arm_model import load_arm
+    from grasp_trial.analysis import load_trial_data
+    from grasp_trial.cli import main
+    from grasp_trial.report import arm_tracking
+
+    bridge = node_process(sys.executable, str(BRIDGE))
+    assert wait_for(bridge.alive, 5.0)
+    out = tmp_path / "hw"
+    # A loaded 2-core test machine stalls the real-time loops for up to 0.6 s (seen): a state timeout and
+    # a final tolerance to match; the contract, not the control quality, is under test here.
+    params = tmp_path / "loaded_machine.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    state_timeout: 2.0\n"
+                      "manus_driver:\n  ros__parameters:\n    success_tolerance: 0.01\n")
+    code = main(["--hardware", "--case", "A", "--output", str(out), "--quiet", "--params-file", str(params)])
+    report = json.loads((out / "report.json").read_text())
+    assert code == 0, (report.get("failed_phase"), report.get("message"), bridge.output()[-2000:])
+    assert bridge.alive()
+    # one time base, relative to the reach's start: no epoch anywhere
+    phases = report["phases_s"]
+    assert phases["reach"] == pytest.approx(2.0) and phases["grasp"] == pytest.approx(1.2)
+    assert phases["settle"] == pytest.approx(1.0, abs=0.01)           # the driver's own clock: whole control periods
+    assert 3.0 <= phases["grasp_start"] < 4.0                          # after the reach's result, with the start lead
+    run = report["run"]
+    assert run["mode"] == "hardware"
+    assert 4.2 <= run["motion_sim_s"] < 10.0 and run["motion_wall_s"] > 0
+    assert not [p for p in _nulls(report) if p != ".failed_phase"], _nulls(report)
+    assert report["arm"]["final_error_mm"] < 10.0 and report["cmc"]["error_mm"] < 10.0
+    # the plot's data: the quintic drawn from where the driver's line began, the driver's own error
+    data = load_trial_data(out / "trial.mcap")
+    tr = arm_tracking(data, load_arm())
+    assert 0.0 <= tr["t"][0] < 0.05 and tr["t"][-1] < 10.0
+    start, target = data.events["reach_result"]["start_position"], data.events["reach_goal"]["target"]
+    assert math.dist(tr["desired"][0], start[:2]) < 1e-3 and math.dist(tr["desired"][-1], target[:2]) < 1e-6
+    assert max(tr["desired_speed"]) == pytest.approx(0.2 * 15 / 8 / 2.0, rel=0.05)   # the quintic's peak speed
+    assert max(tr["driver_error"]) <= report["arm"]["max_tracking_error_mm"] / 1e3 + 1e-12
+    assert max(tr["driver_error"]) > 0.5 * report["arm"]["max_tracking_error_mm"] / 1e3
+    assert set(report["files"]["plots"]) == {"grasp_geometry.png", "hand_tracking.png", "arm_reach.png"}
