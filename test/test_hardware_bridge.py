@@ -75,7 +75,8 @@ def test_a_hardware_trial_against_the_reference_bridge(node_process: Any, tmp_pa
     assert 0.0 <= tr["t"][0] < 0.05 and tr["t"][-1] < 10.0
     start, target = data.events["reach_result"]["start_position"], data.events["reach_goal"]["target"]
     assert math.dist(tr["desired"][0], start[:2]) < 1e-3 and math.dist(tr["desired"][-1], target[:2]) < 1e-6
-    assert max(tr["desired_speed"]) == pytest.approx(0.2 * 15 / 8 / 2.0, rel=0.05)   # the quintic's peak speed
+    peak = 15 / 8 * math.dist(start[:2], target[:2]) / 2.0   # the quintic's peak speed over the 2 s reach
+    assert max(tr["desired_speed"]) == pytest.approx(peak, rel=0.02)
     assert max(tr["driver_error"]) <= report["arm"]["max_tracking_error_mm"] / 1e3 + 1e-12
     assert max(tr["driver_error"]) > 0.5 * report["arm"]["max_tracking_error_mm"] / 1e3
     assert set(report["files"]["plots"]) == {"grasp_geometry.png", "hand_tracking.png", "arm_reach.png"}
