@@ -48,6 +48,7 @@ def test_case_a_every_phase_succeeds(case_a: tuple[int, Path, dict[str, Any]]) -
     for driver in ("arm", "hand"):
         assert report["control"][driver]["max_gap_ms"] == pytest.approx(1e3 * CONTROL_PERIOD)
     assert not any("paused" in w for w in report["warnings"])
+    assert "null" not in json.dumps({k: v for k, v in report.items() if k != "failed_phase"})  # every field filled
 
 
 def test_case_a_phase_times_in_sim_time(case_a: tuple[int, Path, dict[str, Any]]) -> None:
