@@ -96,7 +96,7 @@ class _PlanCalls:
         from grasp_interfaces.srv import PlanGrasp
 
         self.node = node
-        self.plan_client = node.create_client(PlanGrasp, service, qos_profile=service_qos(100))
+        self.plan_client = node.create_client(PlanGrasp, service, qos_profile=service_qos())
 
     def plan(self, radius: float, position: Sequence[float], axis: Sequence[float] = (0.0, 0.0, 1.0), *,
              fingers: Sequence[str] = (), alpha_mode: str = "", height: float = 0.0,
