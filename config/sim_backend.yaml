@@ -8,6 +8,8 @@ sim_backend:
     arm_file: arm_mit_manus.yaml      # model files, resolved in config/
     hand_file: hand_dlr_hit_ii.yaml
     frame_id: world                   # world frame of contacts and markers
+    engine: builtin                   # physics engine (read-only): builtin (the reference: object fixed, frictionless
+                                      # finger contact); the node never branches on the engine
 
     # --- time ---------------------------------------------------------------------------------
     physics_rate: 1000                # Hz, fixed integration step (must divide 1e9 ns exactly)

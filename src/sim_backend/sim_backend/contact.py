@@ -154,6 +154,27 @@ class Contact:
     penetration: float
 
 
+@dataclass(frozen=True)
+class WorldContact:
+    """One link (or the palm, or the thumb) touching the object, in the world frame.
+
+    Attributes
+    ----------
+    finger, link, joint : names (``index``, ``proximal``, ``index_mcp``; the palm is finger
+        ``palm``, link ``palm``, joint ``""``)
+    point : (3,) contact point on the object's surface (world, m)
+    normal_force : normal force (N), >= 0
+    penetration : penetration depth (m), >= 0
+    """
+
+    finger: str
+    link: str
+    joint: str
+    point: tuple[float, float, float]
+    normal_force: float
+    penetration: float
+
+
 def solve_lcp(A: list[list[float]], b: list[float], first: tuple[int, ...] = (),
               tol: float = 1e-12) -> tuple[list[float], tuple[int, ...]]:
     """Solve a small LCP ``w = A x + b >= 0, x >= 0, x . w = 0`` exactly by enumerating active sets.

@@ -22,6 +22,9 @@ then integrates ``physics_rate / state_rate`` steps; bit-identical runs) and ``r
 on a steady wall timer, states at ``arm_state_rate`` / ``hand_state_rate``). The node's own timers
 always run on the steady clock, whatever ``use_sim_time`` says: it is the source of sim time.
 
+Physics (``engine``, read-only): any :class:`sim_backend.engine.Engine`; the node never branches
+on which one runs.
+
 Fault injection (``fault_*`` parameters, settable at run time): :mod:`sim_backend.faults`.
 """
 
@@ -56,8 +59,9 @@ from grasp_interfaces.msg import Contact as ContactMsg
 from grasp_interfaces.msg import ContactArray
 from grasp_interfaces.srv import SetObject
 from sim_backend.commands import CommandBuffer, timeout_to_ns
+from sim_backend.engine import Engine, build_engine
 from sim_backend.faults import FaultInjector, FaultSettings
-from sim_backend.simulator import NS_PER_S, JointSnapshot, build_simulator, cylinder_from_parameters, step_period_ns
+from sim_backend.simulator import NS_PER_S, JointSnapshot, cylinder_from_parameters, step_period_ns
 from sim_backend.timing import LockstepGate, RealtimePacer
 
 PARAMS_FILE = "sim_backend.yaml"
@@ -102,8 +106,8 @@ class SimBackendNode(Node):
         self._params = p
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
 
-        # -- the simulator (models from arm_file and hand_file) --------------------------------
-        self.sim = build_simulator(p)
+        # -- the physics engine (parameter engine; models from arm_file and hand_file) ----------
+        self.sim: Engine = build_engine(p)
         self.frame_id = str(p["frame_id"])
 
         # -- time -----------------------------------------------------------------------------
@@ -193,7 +197,7 @@ class SimBackendNode(Node):
             self._publish_due(force=True)
         rate = self.sim.step_ns
         self.get_logger().info(
-            f"sim backend: clock_mode {self.clock_mode}, physics {NS_PER_S // rate} Hz, "
+            f"sim backend: engine {self.sim.name}, clock_mode {self.clock_mode}, physics {NS_PER_S // rate} Hz, "
             + (f"states every {self._cycle_steps} steps, waiting for {list(self.gate.wait_for)}"
                if self.clock_mode == "lockstep" else
                f"arm states every {self._pub_steps['arm']} steps, hand states every {self._pub_steps['hand']}")
@@ -272,10 +276,10 @@ class SimBackendNode(Node):
         msg = ContactArray()
         msg.header.stamp = ns_to_stamp(self.sim.time_ns)
         msg.header.frame_id = self.frame_id
-        for c in self.sim.contacts:
-            p = self.sim.to_world(c.point_h)
+        for c in self.sim.world_contacts():
+            p = c.point
             msg.contacts.append(ContactMsg(finger=c.finger, link=c.link, joint=c.joint,
-                                           point=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
+                                           point=Point(x=p[0], y=p[1], z=p[2]),
                                            normal_force=float(c.normal_force), penetration=float(c.penetration)))
         self._contacts_pub.publish(msg)
 
@@ -308,15 +312,15 @@ class SimBackendNode(Node):
         if not cyl.present:
             m.action = Marker.DELETE
         arr.markers.append(m)
-        for i, c in enumerate(self.sim.contacts):
-            p = self.sim.to_world(c.point_h)
+        for i, c in enumerate(self.sim.world_contacts()):
+            p = c.point
             cm = Marker()
             cm.header = m.header
             cm.ns = "contacts"
             cm.id = i
             cm.type = Marker.SPHERE
             cm.action = Marker.ADD
-            cm.pose.position.x, cm.pose.position.y, cm.pose.position.z = float(p[0]), float(p[1]), float(p[2])
+            cm.pose.position.x, cm.pose.position.y, cm.pose.position.z = p
             cm.pose.orientation.w = 1.0
             size = 0.004 + 0.002 * min(float(c.normal_force), 5.0)
             cm.scale.x = cm.scale.y = cm.scale.z = size
@@ -536,7 +540,8 @@ class SimBackendNode(Node):
             "clock_mode": self.clock_mode, "paused": str(self._paused), "sim_time": f"{sim_ns / NS_PER_S:.6f}",
             "real_time_factor": f"{rtf:.3f}", "physics_steps": str(self.sim.steps),
             "waiting_for": ", ".join(waiting), "lockstep_resends": str(self.resends),
-            "contacts": str(len(self.sim.contacts)), "object_present": str(self.sim.cylinder.present),
+            "contacts": str(len(self.sim.world_contacts())), "object_present": str(self.sim.cylinder.present),
+            "engine": self.sim.name,
         }
         for s in STREAMS:
             b = self.commands[s]

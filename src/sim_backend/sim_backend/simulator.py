@@ -26,7 +26,7 @@ from grasp_common.hand_model import JOINT_NAMES, JOINTS, LONG_FINGERS, HandModel
 from numpy.typing import ArrayLike, NDArray
 
 from sim_backend.arm_dynamics import ArmDynamics, ArmParameters
-from sim_backend.contact import Contact, ContactModel, ContactParameters, ContactState, Cylinder
+from sim_backend.contact import Contact, ContactModel, ContactParameters, ContactState, Cylinder, WorldContact
 from sim_backend.hand_dynamics import HandDynamics, HandParameters
 
 FloatArray = NDArray[np.float64]
@@ -61,7 +61,7 @@ def open_hand_posture(hand: HandModel, mcp: float, pip: float, abd: float) -> Fl
 
 
 class Simulator:
-    """Arm, fingers and the object, stepped together.
+    """Arm, fingers and the object, stepped together: the ``builtin`` engine (:class:`sim_backend.engine.Engine`).
 
     Parameters
     ----------
@@ -81,6 +81,7 @@ class Simulator:
     def __init__(self, arm_model: ArmModel, arm_params: ArmParameters, hand: HandModel, hand_params: HandParameters,
                  contact_params: ContactParameters, physics_rate: float, arm_q0: ArrayLike, hand_q0: ArrayLike,
                  cylinder: Cylinder | None = None) -> None:
+        self.name = "builtin"
         self.arm_model = arm_model
         self.hand = hand
         self.arm = ArmDynamics(arm_params)
@@ -130,6 +131,32 @@ class Simulator:
     def time_ns(self) -> int:
         """Simulated time (ns) = steps x step_ns."""
         return self.steps * self.step_ns
+
+    @property
+    def failure(self) -> str | None:
+        """Always None: the builtin integrators are unconditionally stable (see the module docstrings)."""
+        return None
+
+    def world_contacts(self) -> list[WorldContact]:
+        """The links touching the object after the last step, points in the world frame."""
+        out = []
+        for c in self.contacts:
+            p = self.to_world(c.point_h)
+            out.append(WorldContact(c.finger, c.link, c.joint, (float(p[0]), float(p[1]), float(p[2])),
+                                    float(c.normal_force), float(c.penetration)))
+        return out
+
+    def save_state(self) -> tuple[Any, ...]:
+        """A copy of the physical state (arm, fingers, applied torques, the last contact solve)."""
+        return (self.arm_state, self.hand_q.copy(), self.hand_v.copy(), self.arm_tau, self.hand_tau20.copy(),
+                self.contact_state)
+
+    def restore_state(self, state: tuple[Any, ...]) -> None:
+        """Put back a :meth:`save_state` copy; time (``steps``) keeps counting forward."""
+        self.arm_state, hand_q, hand_v, self.arm_tau, hand_tau20, self.contact_state = state
+        self.hand_q, self.hand_v, self.hand_tau20 = hand_q.copy(), hand_v.copy(), hand_tau20.copy()
+        self._clear_arm = None
+        self.contact.forget_clearance()
 
     def set_cylinder(self, cylinder: Cylinder) -> None:
         """Place (or, with ``present=False``, remove) the object."""
