@@ -66,6 +66,25 @@ sim_backend:
       orientation: [0.0, 0.0, 0.0, 1.0]   # quaternion x, y, z, w; the cylinder's axis is its local z (upright)
       radius: 0.0224                      # m (the paper's case A)
       height: 0.15                        # m, centred on position
+      mass: 0.2                           # kg (mujoco engine; the builtin engine's object is fixed)
+      friction: 0.8                       # sliding friction coefficient of the object with hand and table (mujoco)
+
+    # --- the mujoco engine (engine: mujoco; read-only unless marked) -----------------------------
+    mujoco:
+      gravity: [0.0, 0.0, -9.81]          # m/s^2, world; acts on the object (compensated on the torque-controlled robot)
+      noslip_iterations: 20               # MuJoCo's no-slip solver: without it a held object creeps out of the grasp
+      impratio: 1.0                       # frictional-to-normal constraint impedance ratio
+      contact_solref: [0.002, 1.0]        # contact time constant (s, >= 2 physics steps) and damping ratio: stiff
+                                          # contacts (about 1 mm of penetration at 10 N; MuJoCo's default 0.02 s gives 5 mm)
+      object_fixed: false                 # weld the object to the world (as the builtin engine's; the cross-check)
+      palm_thumb_contact: true            # the palm box and the thumb collide with the object (false: fingers only)
+      table: true                         # a table under the object (run time: the hold test removes it)
+      table_size: [0.08, 0.08, 0.01]      # m, half sizes of the table box; its top touches the object's bottom
+      hand_link_mass: 0.001               # kg per finger link body (the joints' inertia is hand_inertia, as armature)
+      # ASSUMPTION (the thumb's base is not in the hand file): the held thumb's base in H and its link lengths,
+      # chosen so that the thumb lies below the object (toward the wrist) and clear of it on the approach
+      thumb_base: [0.0, 0.03, 0.0]        # m, in H
+      thumb_links: [0.035, 0.025, 0.02]   # m
 
     # --- contact model ------------------------------------------------------------------------
     contact:
@@ -74,6 +93,15 @@ sim_backend:
       report_distance: 0.0002   # m, a link this close is reported as touching even without force
       geometry_every: 2         # full contact geometry every 2nd physics step (the last of each 500 Hz
                                 # cycle), first-order prediction of the gaps in between; 1 = every step
+
+    # --- the hold test (run time; ~/hold_test starts it, ~/hold_result gives it; sim_backend.hold) -------
+    # The trial sets these from its own hold_time, pull_rate, pull_max, slip_threshold (trial.yaml).
+    hold:
+      hold_time: 1.0            # s of sim time under gravity alone (the table removed)
+      pull_rate: 50.0           # N/s, the ramp of the pull force on the object's centre
+      pull_max: 40.0            # N, a pull ends here without a slip
+      slip_threshold: 0.002     # m of displacement relative to the palm that counts as a slip
+      sample_every: 1           # record every Nth control cycle's (force, displacement)
 
     # --- fault injection (run time), for the drivers' watchdog tests --------------------------
     fault_drop_arm_state: false       # publish no arm states (lockstep then stops waiting for the arm)

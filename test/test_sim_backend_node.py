@@ -225,19 +225,20 @@ def test_a_malformed_answer_still_answers_lockstep_but_is_not_applied(ros_contex
     assert np.all(sim.sim.hand_tau20 == 0.0)
 
 
+def hand_target(t_ns: int) -> list[float]:
+    """The hand closing in 0.5 s (cubic) from the open posture toward MCP 80, PIP = DIP 60 deg."""
+    lo = math.radians(5.0)
+    closed = np.array([0.0, math.radians(80.0), math.radians(60.0), math.radians(60.0)])
+    s = min(t_ns / 0.5e9, 1.0)
+    s = 3 * s * s - 2 * s ** 3
+    q = np.tile(np.array([0.0, lo, lo, lo]) + s * (closed - np.array([0.0, lo, lo, lo])), 5)
+    q[:4] = [HAND.thumb_posture[k] for k in ("abd", "mcp", "pip", "dip")]
+    return [float(v) for v in q]
+
+
 def run_closing_trial(ctx: Any, spin: Any, end_ns: int, executor_cls: Any = None) -> tuple[Any, ...]:
     """Backend + two PD responders; the hand closes on the object; runs to ``end_ns`` and halts there."""
     sim = backend(ctx, **{"object.position": object_at_start_pose()})
-    lo = math.radians(5.0)
-    closed = np.array([0.0, math.radians(80.0), math.radians(60.0), math.radians(60.0)])
-
-    def hand_target(t_ns: int) -> list[float]:
-        s = min(t_ns / 0.5e9, 1.0)
-        s = 3 * s * s - 2 * s ** 3
-        q = np.tile(np.array([0.0, lo, lo, lo]) + s * (closed - np.array([0.0, lo, lo, lo])), 5)
-        q[:4] = [HAND.thumb_posture[k] for k in ("abd", "mcp", "pip", "dip")]
-        return q.tolist()
-
     arm = arm_pd(ctx, stop_after_ns=end_ns - 2 * MS, record=True)     # the state at end_ns goes unanswered
     hand = hand_pd(ctx, target=hand_target, stop_after_ns=end_ns - 2 * MS, record=True)
     probe = Probe(ctx)

@@ -4,7 +4,11 @@ The node (:mod:`sim_backend.node`) talks to its engine only through :class:`Engi
 branches on which engine runs. The engines:
 
 - ``builtin``: :class:`sim_backend.simulator.Simulator` (the project's own careful but limited
-  physics: the object is fixed, contact is frictionless, only the finger links touch it).
+  physics: the object is fixed, contact is frictionless, only the finger links touch it; the
+  reference of the tests);
+- ``mujoco``: :class:`sim_backend.mujoco_engine.MujocoEngine` (MuJoCo, its model built with MjSpec
+  from the same YAML files: the object is a free body with friction on a table, the palm and the
+  thumb collide with it, contact forces reach the arm).
 
 Every engine keeps time as ``steps * step_ns`` (integer nanoseconds) and is deterministic: the same
 calls give bit-identical states.
@@ -22,7 +26,7 @@ from sim_backend.simulator import JointSnapshot
 
 FloatArray = NDArray[np.float64]
 
-ENGINES: tuple[str, ...] = ("builtin",)
+ENGINES: tuple[str, ...] = ("builtin", "mujoco")
 """The values of the backend's ``engine`` parameter."""
 
 __all__ = ["ENGINES", "Engine", "WorldContact", "build_engine"]
@@ -72,6 +76,33 @@ class Engine(Protocol):
         """Place (or, with ``present=False``, remove) the object."""
         ...
 
+    movable_object: bool
+    """Whether the object can move (be pushed, fall, be pulled): the hold test needs it."""
+
+    def check_scene(self, p: dict[str, Any]) -> None:
+        """ValueError (with the reason) unless the scene of the flat parameters ``p`` can be built."""
+        ...
+
+    def apply_scene(self, p: dict[str, Any]) -> None:
+        """Take the run-time scene parameters of ``p`` (``object.*`` and the engine's own)."""
+        ...
+
+    def object_in_hand(self) -> FloatArray | None:
+        """The object's centre in the hand frame H (m), or None without an object."""
+        ...
+
+    def object_world_pose(self) -> tuple[FloatArray, FloatArray] | None:
+        """The object's centre (3,) and orientation quaternion (x, y, z, w) in the world now, or None."""
+        ...
+
+    def set_object_force(self, force: ArrayLike) -> None:
+        """An external force (N, world frame) on the object's centre, held until changed."""
+        ...
+
+    def set_table(self, present: bool) -> None:
+        """Put the table under the object back, or remove it (an engine without one ignores this)."""
+        ...
+
     def save_state(self) -> Any:
         """An opaque copy of the whole physical state (restore it with :meth:`restore_state`)."""
         ...
@@ -94,4 +125,8 @@ def build_engine(p: dict[str, Any]) -> Engine:
         from sim_backend.simulator import build_simulator
 
         return build_simulator(p)
+    if name == "mujoco":
+        from sim_backend.mujoco_engine import build_mujoco_engine
+
+        return build_mujoco_engine(p)
     raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {name!r}")

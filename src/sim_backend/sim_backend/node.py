@@ -30,6 +30,7 @@ Fault injection (``fault_*`` parameters, settable at run time): :mod:`sim_backen
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Callable
 from typing import Any
@@ -53,6 +54,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from grasp_interfaces.msg import Contact as ContactMsg
@@ -61,7 +64,8 @@ from grasp_interfaces.srv import SetObject
 from sim_backend.commands import CommandBuffer, timeout_to_ns
 from sim_backend.engine import Engine, build_engine
 from sim_backend.faults import FaultInjector, FaultSettings
-from sim_backend.simulator import NS_PER_S, JointSnapshot, cylinder_from_parameters, step_period_ns
+from sim_backend.hold import HoldSettings, HoldTest, unavailable
+from sim_backend.simulator import NS_PER_S, JointSnapshot, step_period_ns
 from sim_backend.timing import LockstepGate, RealtimePacer
 
 PARAMS_FILE = "sim_backend.yaml"
@@ -71,10 +75,13 @@ STREAMS = ("arm", "hand")
 RUNTIME_PARAMS = frozenset({
     "lockstep_resend_timeout", "command_timeout", "paused",
     "object.present", "object.position", "object.orientation", "object.radius", "object.height",
+    "object.mass", "object.friction", "mujoco.table",
+    "hold.hold_time", "hold.pull_rate", "hold.pull_max", "hold.slip_threshold", "hold.sample_every",
     "fault_drop_arm_state", "fault_drop_hand_state", "fault_freeze_arm_state", "fault_freeze_hand_state",
     "fault_delay_arm_state", "fault_delay_hand_state", "fault_noise_position_std", "fault_noise_velocity_std",
     "fault_noise_seed",
 })
+_SCENE_PARAMS = frozenset(n for n in RUNTIME_PARAMS if n.startswith(("object.", "mujoco.")))
 _THROTTLE = 2.0  # s between repeated warnings of one kind
 
 
@@ -162,6 +169,11 @@ class SimBackendNode(Node):
                                      event_callbacks=SubscriptionEventCallbacks(matched=self._on_matched))
             for s in STREAMS]
         self._srv = self.create_service(SetObject, "~/set_object", self._on_set_object)
+        self._hold_srv = self.create_service(Trigger, "~/hold_test", self._on_hold_test)
+        self._hold_pub = self.create_publisher(String, "~/hold_result", LATCHED_QOS)
+        self._hold: HoldTest | None = None
+        self._hold_requests = 0
+        self._failure_reported = False
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
@@ -292,11 +304,12 @@ class SimBackendNode(Node):
         m.header.frame_id = self.frame_id
         m.ns = "object"
         m.id = 0
-        if cyl.present:
+        pose = self.sim.object_world_pose()
+        if pose is not None:
             m.type = Marker.CYLINDER
             m.action = Marker.ADD
-            m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in cyl.position)
-            q = np.asarray(cyl.quaternion, dtype=float)
+            m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in pose[0])
+            q = np.asarray(pose[1], dtype=float)
             q = q / np.linalg.norm(q)
             m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w = (
                 float(v) for v in q)
@@ -309,7 +322,7 @@ class SimBackendNode(Node):
         clear.ns = "contacts"
         clear.action = Marker.DELETEALL
         arr.markers.append(clear)
-        if not cyl.present:
+        if pose is None:
             m.action = Marker.DELETE
         arr.markers.append(m)
         for i, c in enumerate(self.sim.world_contacts()):
@@ -343,11 +356,28 @@ class SimBackendNode(Node):
 
     def _advance(self) -> None:
         """Integrate one lockstep cycle and publish its states; nothing while paused."""
-        if self._paused:
+        if self._paused or self.sim.failure is not None:
             return
-        now = self.sim.time_ns
-        self.sim.step(self._cycle_steps, self.commands["arm"].torque(now), self.commands["hand"].torque(now))
+        self._integrate(self._cycle_steps)
         self._publish_cycle()
+
+    def _integrate(self, n: int) -> None:
+        """``n`` physics steps with the current commands' torques (and the hold test's forces, when on)."""
+        hold = self._hold
+        if hold is not None:
+            hold.before_cycle(self.sim)
+        now = self.sim.time_ns
+        self.sim.step(n, self.commands["arm"].torque(now), self.commands["hand"].torque(now))
+        if hold is not None:
+            hold.after_cycle(self.sim)
+            if hold.done:
+                self._hold = None
+                self._hold_pub.publish(String(data=json.dumps(hold.result)))
+                self.get_logger().info(f"hold test {hold.request_id} done at sim time {self.sim.time_ns / NS_PER_S:.3f} s")
+        if self.sim.failure is not None and not self._failure_reported:
+            self._failure_reported = True
+            self.get_logger().error(self.sim.failure)
+            self.publish_diagnostics()
 
     def _on_idle(self) -> None:
         """Lockstep with nobody to wait for: advance at the wall clock's pace."""
@@ -403,8 +433,9 @@ class SimBackendNode(Node):
         while n > 0:
             k = min(n, min(self._next_pub.values()) - self.sim.steps)
             if k > 0:
-                now = self.sim.time_ns
-                self.sim.step(k, self.commands["arm"].torque(now), self.commands["hand"].torque(now))
+                if self.sim.failure is not None:
+                    return
+                self._integrate(k)
                 n -= k
             self._publish_due()
 
@@ -462,6 +493,25 @@ class SimBackendNode(Node):
                             f"({pos.x:g}, {pos.y:g}, {pos.z:g})") if result.successful else result.reason
         return response
 
+    def _on_hold_test(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """Start the hold test (:mod:`sim_backend.hold`) with the ``hold.*`` parameters; its result goes
+        to ``~/hold_result`` (JSON, transient local). The response's message is the test's id, or why not."""
+        reason = unavailable(self.sim)
+        if reason is None and self._hold is not None:
+            reason = f"a hold test ({self._hold.request_id}) is running"
+        if reason is not None:
+            response.success, response.message = False, reason
+            return response
+        try:
+            self._hold_requests += 1
+            self._hold = HoldTest(self.sim, HoldSettings.from_parameters(self._params), self._hold_requests)
+        except ValueError as exc:
+            response.success, response.message = False, str(exc)
+            return response
+        response.success, response.message = True, str(self._hold_requests)
+        self.get_logger().info(f"hold test {self._hold_requests} started at sim time {self.sim.time_ns / NS_PER_S:.3f} s")
+        return response
+
     # ------------------------------------------------------------------ parameters
     def _merged(self, params: list[Parameter]) -> dict[str, Any]:
         merged = dict(self._params)
@@ -477,8 +527,11 @@ class SimBackendNode(Node):
             return SetParametersResult(successful=False,
                                        reason=f"cannot change {', '.join(fixed)} at run time (restart the node)")
         merged = self._merged(params)
+        names = {prm.name for prm in params}
         try:
-            cylinder_from_parameters(merged)
+            if names & _SCENE_PARAMS:
+                self.sim.check_scene(merged)
+            HoldSettings.from_parameters(merged)
             for s in STREAMS:
                 _fault_settings(merged, s)
             timeout_to_ns(float(merged["command_timeout"]), "command_timeout")
@@ -495,8 +548,8 @@ class SimBackendNode(Node):
         names = {prm.name for prm in params if prm.name in self._params}
         self._params = self._merged(params)
         p = self._params
-        if names & {n for n in RUNTIME_PARAMS if n.startswith("object.")}:
-            self.sim.set_cylinder(cylinder_from_parameters(p))
+        if names & _SCENE_PARAMS:
+            self.sim.apply_scene(p)
             self._publish_markers()
             self.get_logger().info(f"scene: {self.sim.cylinder}")
         if "fault_noise_seed" in names:
@@ -536,12 +589,14 @@ class SimBackendNode(Node):
         status.message = ("fault injection on " + ", ".join(faults) if faults else
                           ("no fresh command on " + ", ".join(self._command_topics[s] for s in stale) if stale
                            else "running"))
+        if self.sim.failure is not None:
+            status.level, status.message = DiagnosticStatus.ERROR, self.sim.failure
         values = {
             "clock_mode": self.clock_mode, "paused": str(self._paused), "sim_time": f"{sim_ns / NS_PER_S:.6f}",
             "real_time_factor": f"{rtf:.3f}", "physics_steps": str(self.sim.steps),
             "waiting_for": ", ".join(waiting), "lockstep_resends": str(self.resends),
             "contacts": str(len(self.sim.world_contacts())), "object_present": str(self.sim.cylinder.present),
-            "engine": self.sim.name,
+            "engine": self.sim.name, "hold_test": "running" if self._hold is not None else "",
         }
         for s in STREAMS:
             b = self.commands[s]

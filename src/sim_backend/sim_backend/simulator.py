@@ -132,6 +132,34 @@ class Simulator:
         """Simulated time (ns) = steps x step_ns."""
         return self.steps * self.step_ns
 
+    movable_object = False
+
+    def check_scene(self, p: dict[str, Any]) -> None:
+        """ValueError unless the ``object.*`` parameters give a valid cylinder."""
+        cylinder_from_parameters(p)
+
+    def apply_scene(self, p: dict[str, Any]) -> None:
+        """Place the cylinder of the ``object.*`` parameters (mass and friction mean nothing here)."""
+        self.set_cylinder(cylinder_from_parameters(p))
+
+    def object_in_hand(self) -> FloatArray | None:
+        """The (fixed) object's centre in the hand frame H, or None without an object."""
+        if not self.cylinder.present:
+            return None
+        return np.asarray(self._R_WH.T @ (np.asarray(self.cylinder.position) - self.cmc_world()), dtype=float)
+
+    def object_world_pose(self) -> tuple[FloatArray, FloatArray] | None:
+        """The (fixed) object's centre and quaternion (x, y, z, w) in the world, or None."""
+        c = self.cylinder
+        return (np.asarray(c.position, dtype=float), np.asarray(c.quaternion, dtype=float)) if c.present else None
+
+    def set_object_force(self, force: ArrayLike) -> None:
+        """ValueError: the builtin object is fixed in the world (no force can move it)."""
+        raise ValueError("the builtin engine's object is fixed in the world: no force can act on it")
+
+    def set_table(self, present: bool) -> None:
+        """Nothing: the builtin object needs no table (it is fixed)."""
+
     @property
     def failure(self) -> str | None:
         """Always None: the builtin integrators are unconditionally stable (see the module docstrings)."""
