@@ -47,9 +47,10 @@ def hand_pd(ctx: Any, **kw: Any) -> PdResponder:
 
 
 class Probe(Node):
-    """Records states and /clock; publishes commands."""
+    """Records states and /clock; with ``commands``, commands the arm (then it must be the arm's only
+    commander: a second publisher on the topic gets the arm zero torque, sim_backend.arbitration)."""
 
-    def __init__(self, ctx: Any) -> None:
+    def __init__(self, ctx: Any, commands: bool = False) -> None:
         super().__init__("probe", context=ctx)
         self.lock = threading.Lock()
         self.arm: list[JointState] = []
@@ -62,7 +63,7 @@ class Probe(Node):
         self.create_subscription(Clock, "/clock", lambda m: self._add(self.clock, stamp_to_ns(m.clock)), STATE_QOS)
         self.create_subscription(ContactArray, "/sim_backend/contacts", self._keep(self.contacts), 10)
         self.create_subscription(MarkerArray, "/sim_backend/scene_markers", self._keep(self.markers), LATCHED_QOS)
-        self.arm_cmd = self.create_publisher(JointState, ARM_CMD, COMMAND_QOS)
+        self.arm_cmd = self.create_publisher(JointState, ARM_CMD, COMMAND_QOS) if commands else None
         self.client = self.create_client(SetObject, "/sim_backend/set_object")
 
     def _add(self, store: list[Any], item: Any) -> None:
@@ -77,6 +78,7 @@ class Probe(Node):
         msg.header.stamp = ns_to_stamp(stamp_ns)
         msg.name = names
         msg.effort = effort
+        assert self.arm_cmd is not None, "Probe(ctx, commands=True) commands the arm"
         self.arm_cmd.publish(msg)
 
 
@@ -166,7 +168,7 @@ def test_realtime_backend_cannot_be_paused(ros_context: Any) -> None:
 def test_stale_command_goes_to_zero_torque(ros_context: Any, spin: Any) -> None:
     sim = backend(ros_context, lockstep_wait_for=["hand"], command_timeout=0.05)
     hand = hand_pd(ros_context)
-    probe = Probe(ros_context)
+    probe = Probe(ros_context, commands=True)
     spin(sim, hand, probe)
     assert wait_for(lambda: len(probe.arm) > 10, 10.0)
     t_cmd = sim.sim.time_ns
@@ -187,7 +189,7 @@ def test_stale_command_goes_to_zero_torque(ros_context: Any, spin: Any) -> None:
 def test_malformed_commands_are_ignored_and_never_applied(ros_context: Any, spin: Any) -> None:
     sim = backend(ros_context, lockstep_wait_for=["hand"], command_timeout=1.0)
     hand = hand_pd(ros_context)
-    probe = Probe(ros_context)
+    probe = Probe(ros_context, commands=True)
     spin(sim, hand, probe)
     assert wait_for(lambda: len(probe.arm) > 10, 10.0)
     t = sim.sim.time_ns
