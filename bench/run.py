@@ -26,7 +26,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="run only these benchmarks (e.g. planner sim_backend)")
     args = parser.parse_args(argv)
     sys.path.insert(0, str(HERE.parent / "src" / "grasp_common"))
-    from grasp_common.isolation import isolate
+    from grasp_common.isolation import domain_description, isolate
 
     env = dict(os.environ)
     benches = sorted(HERE.glob("bench_*.py"))
@@ -38,9 +38,9 @@ def main(argv: list[str] | None = None) -> int:
     summary = []
     failed = 0
     for path in benches:
-        isolate(env)  # a fresh domain for each benchmark
+        domain = isolate(env)  # a fresh domain for each benchmark
         cmd = [sys.executable, str(path)] + (["--quick"] if args.quick else [])
-        print(f"\n## {path.stem}  ({' '.join(cmd[1:])})\n", flush=True)
+        print(f"\n## {path.stem}  ({' '.join(cmd[1:])}; {domain_description(domain)})\n", flush=True)
         t0 = time.monotonic()
         rc = subprocess.call(cmd, env=env, cwd=str(HERE.parent))
         dt = time.monotonic() - t0

@@ -6,7 +6,8 @@
   share a domain either (shared domains answer each other's requests).
 - ROS logs go to a temporary folder.
 
-Fixtures: ``ros_context``, ``spin``, ``node_process``, ``ros_env``, ``domain_id``.
+Fixtures: ``ros_context`` (the one of ``grasp_trial.testing``), ``spin``, ``node_process``, ``ros_env``,
+``domain_id``.
 """
 
 from __future__ import annotations
@@ -21,6 +22,8 @@ from typing import Any
 import pytest
 from grasp_common.isolation import domain_description, isolate
 from support.processes import NodeProcess, ros_environment
+
+from grasp_trial import testing as _lab_fixtures
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN_ID = isolate()
@@ -57,18 +60,14 @@ def ros_env() -> dict[str, str]:
     return ros_environment()
 
 
-@pytest.fixture
-def ros_context() -> Iterator[Any]:
-    """A fresh, initialized ``rclpy.Context`` on this process's domain, shut down afterwards."""
-    import rclpy
-    from rclpy.context import Context
+@pytest.fixture(scope="session")
+def ros_domain() -> int:
+    """The ROS domain id of this test process (what ``ros_context`` uses)."""
+    return DOMAIN_ID
 
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN_ID)
-    try:
-        yield ctx
-    finally:
-        rclpy.try_shutdown(context=ctx)
+
+# A fresh, initialized rclpy Context on this process's domain: the fixture a lab's tests get too.
+ros_context = _lab_fixtures.ros_context
 
 
 class Spinner:
