@@ -80,3 +80,33 @@ def test_a_hardware_trial_against_the_reference_bridge(node_process: Any, tmp_pa
     assert max(tr["driver_error"]) <= report["arm"]["max_tracking_error_mm"] / 1e3 + 1e-12
     assert max(tr["driver_error"]) > 0.5 * report["arm"]["max_tracking_error_mm"] / 1e3
     assert set(report["files"]["plots"]) == {"grasp_geometry.png", "hand_tracking.png", "arm_reach.png"}
+
+
+def test_the_bridge_stops_on_stale_commands_and_on_a_second_commander(ros_context: Any) -> None:
+    """The contract's bridge-side rules, as the reference bridge implements them."""
+    import time
+
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+    from support.reference_bridge import COMMAND_TIMEOUT, ReferenceBridge
+
+    bridge = ReferenceBridge(context=ros_context)
+    other = Node("second_commander", context=ros_context)
+    third = Node("third_commander", context=ros_context)
+    try:
+        now = time.monotonic()
+        bridge.arm_tau, bridge.arm_cmd_at = {"shoulder": 1.5, "elbow": -0.5}, now
+        assert bridge._torques(now)[0] == [1.5, -0.5]
+        assert bridge._torques(now + 2 * COMMAND_TIMEOUT)[0] == [0.0, 0.0]   # its own watchdog
+        assert bridge.watchdog_trips == 1
+        first = other.create_publisher(JointState, "/manus/joint_commands", 10)
+        assert wait_for(lambda: bridge.count_publishers("/manus/joint_commands") == 1, 10.0)
+        assert bridge._torques(now)[0] == [1.5, -0.5]                         # one commander: applied
+        second = third.create_publisher(JointState, "/manus/joint_commands", 10)
+        assert wait_for(lambda: bridge.count_publishers("/manus/joint_commands") == 2, 10.0)
+        assert bridge._torques(now)[0] == [0.0, 0.0]                          # two: zero torque
+        assert bridge.commander_refusals >= 1
+        del first, second
+    finally:
+        for n in (third, other, bridge):
+            n.destroy_node()
