@@ -356,7 +356,7 @@ def render_markdown(report: dict[str, Any]) -> str:
         lines.append("")
     phases = report.get("phases_s", {})
     if phases:
-        lines += ["## Phases (s of sim time)", "", "| " + " | ".join(phases) + " |", "|" + "---|" * len(phases),
+        lines += ["## Phases (s on the trial's clock: sim time in simulation)", "", "| " + " | ".join(phases) + " |", "|" + "---|" * len(phases),
                   "| " + " | ".join(_fmt(v, 3) for v in phases.values()) + " |", ""]
     control = report.get("control")
     if control:
