@@ -110,3 +110,21 @@ def test_the_bridge_stops_on_stale_commands_and_on_a_second_commander(ros_contex
     finally:
         for n in (third, other, bridge):
             n.destroy_node()
+
+
+def test_the_bridge_ignores_partial_and_invalid_commands(ros_context: Any) -> None:
+    from sensor_msgs.msg import JointState
+    from support.reference_bridge import ReferenceBridge
+
+    bridge = ReferenceBridge(context=ros_context)
+    try:
+        bridge._on_arm_command(JointState(name=["shoulder", "elbow"], effort=[1.0, 2.0]))
+        assert bridge.arm_tau == {"shoulder": 1.0, "elbow": 2.0}
+        for bad in (JointState(name=["shoulder"], effort=[5.0]),                       # a joint left out
+                    JointState(name=["shoulder", "shoulder"], effort=[5.0, 5.0]),      # repeated
+                    JointState(name=["shoulder", "elbow"], effort=[5.0, float("nan")]),
+                    JointState(name=["shoulder", "elbow"], effort=[5.0])):             # lengths differ
+            bridge._on_arm_command(bad)
+            assert bridge.arm_tau == {"shoulder": 1.0, "elbow": 2.0}
+    finally:
+        bridge.destroy_node()

@@ -3,13 +3,15 @@
 It imports message types only (no module of the project), as a lab's bridge would, and follows
 the document section by section:
 
-- states of the arm (``shoulder``, ``elbow``) and of the hand (the 20 joints) at 500 Hz on its own
+- states of the arm (``shoulder``, ``elbow``) and of the hand (the 20 joints) at 250 Hz (the slowest
+  rate the document advises, to load the test machine less) on its own
   wall-clock timer, reliable, stamped with the ROS clock of the machine (system time) at the
   instant of the measurement, strictly increasing (section "Stamps");
 - the hand's DIP reported equal to its PIP (the 1:1 coupling) and its DIP torque ignored; the
   thumb starts in its fixed posture and is driven like any finger (section "The hand");
-- commands taken by joint name; a command older than ``COMMAND_TIMEOUT`` means zero torque (its
-  own watchdog), and so does a second publisher on a command topic (the single-commander rule);
+- commands taken by joint name, ignored whole unless they name every joint of the device once
+  with finite efforts; a command older than ``COMMAND_TIMEOUT`` means zero torque (its own
+  watchdog), and so does a second publisher on a command topic (the single-commander rule);
 - a plant standing in for the robot: the arm as the two-link rigid body of section "The arm"
   (the masses and inertias the drivers' gains were tuned for), the fingers as independent joints
   stopped at their limits, both with far more joint damping than the document's nominal values,
@@ -34,7 +36,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 # --- docs/hardware.md, "Topics" and "Rates"
-STATE_RATE = 500.0          # Hz, nominal
+STATE_RATE = 250.0          # Hz: the slowest rate the document advises (nominal 500), half the load
 COMMAND_TIMEOUT = 0.05      # s: the bridge's own watchdog
 WRITER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 READER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -93,16 +95,24 @@ class ReferenceBridge(Node):
         self._last_step = time.monotonic()
         self.create_timer(1.0 / STATE_RATE, self._cycle)
 
-    # -- commands: by name; effort is the torque (N m)
+    # -- commands: by name, every joint of the device once, finite efforts (N m); else ignored whole
+    @staticmethod
+    def _valid(msg: JointState, names: list[str]) -> dict[str, float] | None:
+        if len(msg.effort) != len(msg.name) or len(set(msg.name)) != len(msg.name) or set(msg.name) != set(names):
+            return None
+        if not all(math.isfinite(e) for e in msg.effort):
+            return None
+        return dict(zip(msg.name, msg.effort, strict=True))
+
     def _on_arm_command(self, msg: JointState) -> None:
-        if len(msg.effort) == len(msg.name) and all(math.isfinite(e) for e in msg.effort):
-            self.arm_tau = dict(zip(msg.name, msg.effort, strict=True))
-            self.arm_cmd_at = time.monotonic()
+        tau = self._valid(msg, ["shoulder", "elbow"])
+        if tau is not None:
+            self.arm_tau, self.arm_cmd_at = tau, time.monotonic()
 
     def _on_hand_command(self, msg: JointState) -> None:
-        if len(msg.effort) == len(msg.name) and all(math.isfinite(e) for e in msg.effort):
-            self.hand_tau = dict(zip(msg.name, msg.effort, strict=True))
-            self.hand_cmd_at = time.monotonic()
+        tau = self._valid(msg, HAND_NAMES)
+        if tau is not None:
+            self.hand_tau, self.hand_cmd_at = tau, time.monotonic()
 
     def _torques(self, now: float) -> tuple[list[float], dict[str, float]]:
         """The torques to apply now: zero without a fresh command from a single commander."""
