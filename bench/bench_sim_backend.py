@@ -8,7 +8,10 @@
    EventsExecutor; also with the fingers closing on the object (contact every step), and with the
    real drivers (manus_driver, dlr_hand_driver, ``trigger: state``) holding still, when importable.
 
-Target (issue 5): lockstep real-time factor >= 4 at 1 kHz physics with 500 Hz control.
+Each on both engines (``engine``: builtin, mujoco), side by side in one run.
+
+Targets: lockstep real-time factor >= 4 at 1 kHz physics with 500 Hz control (issue 5); the MuJoCo
+engine's lockstep real-time factor with two PD responders at least the builtin engine's (issue 13).
 Run: ``.venv/bin/python bench/bench_sim_backend.py [--quick] [--domain N]``. Noisy shared machines:
 compare the rows of one run with each other, not with another run.
 """
@@ -28,17 +31,23 @@ import numpy as np
 from grasp_common.isolation import reserve_domain
 
 MS = 1_000_000
+ENGINES = ("builtin", "mujoco")
 
 
 
 
 # -- 1. physics alone -------------------------------------------------------------------------
-def physics_rates(sim_seconds: float) -> dict[str, float]:
-    """Steps per second of Simulator.step (2 steps per call, as one lockstep cycle)."""
+def physics_rates(sim_seconds: float, engine: str = "builtin") -> dict[str, float]:
+    """Steps per second of the engine's step (2 steps per call, as one lockstep cycle)."""
     from grasp_common.hand_model import JOINT_NAMES, LONG_FINGERS
-    from sim_backend.simulator import build_simulator, default_parameters
+    from sim_backend.engine import build_engine
+    from sim_backend.simulator import default_parameters
 
-    p = default_parameters()
+    p = {**default_parameters(), "engine": engine}
+
+    def build_simulator(p: dict[str, Any]) -> Any:
+        return build_engine(p)
+
     steps = int(sim_seconds * 1000)
     out: dict[str, float] = {}
 
@@ -51,17 +60,18 @@ def physics_rates(sim_seconds: float) -> dict[str, float]:
         sign = 1.0 if (k // 100) % 2 == 0 else -1.0
         sim.step(2, (sign * 0.5, -sign * 0.5), sign * swing)
     out["free"] = steps / (time.perf_counter() - t0)
-    assert not sim.contacts
+    assert not sim.world_contacts()
 
-    sim = build_simulator(p)                    # the paper's case A: the hand at the planned CMC
-    cmc = np.array([-0.1059, -0.1483, -0.0100])
-    sim.reset(sim.arm_model.ik(sim.arm_model.cmc_to_ee(cmc)), sim.hand_q)
+    # the paper's case A: the object placed in the hand at its start point (as the planned CMC puts it)
+    cmc = sim.arm_model.start_cmc
+    o_h = np.array([0.0224 + sim.hand.t[0], sim.hand.y_ref, 0.1087])
+    sim = build_simulator({**p, "object.position": [float(v) for v in cmc + sim.hand.R_WH @ o_h]})
     tau = np.zeros(20)
     for f in LONG_FINGERS:
         tau[JOINT_NAMES.index(f"{f}_mcp")] = 0.1
         tau[JOINT_NAMES.index(f"{f}_pip")] = 0.05
     sim.step(600, (0.0, 0.0), tau)              # close until every finger touches
-    n_contacts = len(sim.contacts)
+    n_contacts = len(sim.world_contacts())
     t0 = time.perf_counter()
     for _ in range(steps // 2):
         sim.step(2, (0.0, 0.0), tau)
@@ -71,7 +81,8 @@ def physics_rates(sim_seconds: float) -> dict[str, float]:
 
 
 # -- 2. lockstep over DDS -----------------------------------------------------------------------
-def lockstep_rtf(domain: int, executor: str, scenario: str, sim_seconds: float) -> tuple[float, str]:
+def lockstep_rtf(domain: int, executor: str, scenario: str, sim_seconds: float,
+                 engine: str = "builtin") -> tuple[float, str]:
     """Real-time factor of a lockstep run in one process; returns (rtf, note)."""
     import rclpy
     from grasp_common.arm_model import load_arm
@@ -92,7 +103,7 @@ def lockstep_rtf(domain: int, executor: str, scenario: str, sim_seconds: float) 
             ex = EventsExecutor(context=ctx)
         else:
             ex = SingleThreadedExecutor(context=ctx)
-        overrides = [Parameter("lockstep_resend_timeout", value=0.2)]
+        overrides = [Parameter("lockstep_resend_timeout", value=0.2), Parameter("engine", value=engine)]
         arm_model, hand = load_arm(), load_hand()
         if scenario == "contact":
             o_h = np.array([0.0224 + hand.t[0], hand.y_ref, 0.1087])
@@ -131,7 +142,7 @@ def lockstep_rtf(domain: int, executor: str, scenario: str, sim_seconds: float) 
             ex.spin_once(timeout_sec=0.05)
         w1, s1 = time.perf_counter(), sim.sim.time_ns
         rtf = (s1 - s0) / 1e9 / (w1 - w0)
-        note = f"{len(sim.sim.contacts)} contacts" if scenario == "contact" else ""
+        note = f"{len(sim.sim.world_contacts())} contacts" if scenario == "contact" else ""
         if sim.resends:
             note = (note + "; " if note else "") + f"{sim.resends} resends"
         return rtf, note
@@ -155,13 +166,15 @@ def main(argv: list[str] | None = None) -> int:
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     seconds = 1.0 if args.quick else 4.0
 
-    phys = physics_rates(seconds)
-    rows = [
-        ("physics steps/s, arm and fingers moving, object out of reach", f"{phys['free']:,.0f}",
-         f"= real-time factor {phys['free'] / 1000:.0f} at 1 kHz"),
-        (f"physics steps/s, {phys['contacts']:.0f} links in contact (case A grasp)", f"{phys['contact']:,.0f}",
-         f"= real-time factor {phys['contact'] / 1000:.1f} at 1 kHz"),
-    ]
+    rows = []
+    for engine in ENGINES:
+        phys = physics_rates(seconds, engine)
+        rows += [
+            (f"{engine}: physics steps/s, arm and fingers moving, object out of reach", f"{phys['free']:,.0f}",
+             f"= real-time factor {phys['free'] / 1000:.0f} at 1 kHz"),
+            (f"{engine}: physics steps/s, {phys['contacts']:.0f} links in contact (case A grasp)",
+             f"{phys['contact']:,.0f}", f"= real-time factor {phys['contact'] / 1000:.1f} at 1 kHz"),
+        ]
     runs = [("single", "idle"), ("events", "idle"), ("single", "contact"), ("events", "contact")]
     try:
         import dlr_hand_driver.node  # noqa: F401
@@ -172,14 +185,22 @@ def main(argv: list[str] | None = None) -> int:
     labels = {"idle": "two PD responders, fingers free", "contact": "two PD responders, fingers closing on the object",
               "drivers": "manus_driver + dlr_hand_driver (trigger: state, idle)"}
     execs = {"single": "SingleThreadedExecutor", "events": "EventsExecutor"}
+    measured: dict[tuple[str, str, str], float] = {}
     for executor, scenario in runs:
-        try:
-            rtf, note = lockstep_rtf(domain, executor, scenario, seconds)
-            target = "target >= 4" if scenario == "idle" else ""
-            rows.append((f"lockstep RTF, {labels[scenario]}, {execs[executor]}", f"{rtf:.2f}",
-                         "; ".join(x for x in (target, note) if x)))
-        except Exception as exc:  # report, do not hide: one failing row must not lose the others
-            rows.append((f"lockstep RTF, {labels[scenario]}, {execs[executor]}", "failed", repr(exc)[:120]))
+        for engine in ENGINES:   # side by side: the engines' rows of one configuration run back to back
+            try:
+                rtf, note = lockstep_rtf(domain, executor, scenario, seconds, engine)
+                measured[(engine, executor, scenario)] = rtf
+                target = "target >= 4" if scenario == "idle" else ""
+                if engine == "mujoco" and ("builtin", executor, scenario) in measured:
+                    ratio = rtf / measured[("builtin", executor, scenario)]
+                    target = (target + "; " if target else "") + f"{ratio:.2f}x builtin's" + (
+                        " (target >= 1)" if scenario == "idle" else "")
+                rows.append((f"{engine}: lockstep RTF, {labels[scenario]}, {execs[executor]}", f"{rtf:.2f}",
+                             "; ".join(x for x in (target, note) if x)))
+            except Exception as exc:  # report, do not hide: one failing row must not lose the others
+                rows.append((f"{engine}: lockstep RTF, {labels[scenario]}, {execs[executor]}", "failed",
+                             repr(exc)[:120]))
 
     print(f"\n### sim_backend ({'quick, ' if args.quick else ''}{seconds:g} sim s per row, 1 kHz physics, "
           f"500 Hz lockstep, ROS domain {domain})\n")

@@ -6,7 +6,10 @@ each executor, and with one process per node, and prints a markdown table. The m
 trial proper: from the reach's start to the grasp's result, ~4.29 s of sim time with the hand's
 settle) is what the target is about; the whole trial adds the scene, the plan and the wait for the
 reach's start on the start grid; start-up and the report are listed apart, in the whole command.
-Target: the 4.2 s trial in under 1.5 s wall in-process.
+Target: the 4.2 s trial in under 1.5 s wall in-process. The engine is a dimension (issue 13): the
+builtin engine and MuJoCo without the hold phase, and MuJoCo with it (the main job's default); targets:
+the case-A motion on MuJoCo not more than 10 % slower than on the builtin engine, the hold phase adds
+at most 3 s of wall time (the whole trial's wall time with it minus without it).
 """
 
 from __future__ import annotations
@@ -37,9 +40,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeat", type=int, default=3, help="repetitions per configuration (default 3)")
     args = parser.parse_args(argv)
     repeat = 1 if args.quick else args.repeat
-    configs = [("in-process, EventsExecutor", ["--executor", "events"]),
-               ("in-process, SingleThreadedExecutor", ["--executor", "single"]),
-               ("one process per node", ["--processes"])]
+    configs = [("in-process, EventsExecutor, builtin", ["--executor", "events", "--engine", "builtin", "--no-hold"]),
+               ("in-process, EventsExecutor, mujoco", ["--executor", "events", "--engine", "mujoco", "--no-hold"]),
+               ("in-process, EventsExecutor, mujoco + hold", ["--executor", "events", "--engine", "mujoco"]),
+               ("in-process, SingleThreadedExecutor, builtin", ["--executor", "single", "--engine", "builtin",
+                                                                "--no-hold"]),
+               ("one process per node, builtin", ["--processes", "--engine", "builtin", "--no-hold"])]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for label, extra in configs:
@@ -61,11 +67,15 @@ def main(argv: list[str] | None = None) -> int:
     for label, msim, mwall, best, rtf, tsim, twall, total in rows:
         print(f"| {label} | {msim:.2f} | {mwall:.2f} | {best:.2f} | {rtf:.2f} | {tsim:.2f} | {twall:.2f} | {total:.1f} |")
     base = rows[0][2]
+    mujoco, hold = rows[1][2] / base, rows[2][6] - rows[1][6]
     print(f"\nTarget: a 4.2 s trial in < 1.5 s wall in-process: {'met' if base < 1.5 else 'NOT met'} "
           f"(motion {base:.2f} s median with the EventsExecutor, {rows[0][4]:.2f}x real time). "
-          f"Ratios in this run: SingleThreadedExecutor {rows[1][2] / base:.2f}x, one process per node "
-          f"{rows[2][2] / base:.2f}x the EventsExecutor's motion wall time. Whole command = start-up, trial, "
-          "shutdown and report.")
+          f"Ratios in this run: SingleThreadedExecutor {rows[3][2] / base:.2f}x, one process per node "
+          f"{rows[4][2] / base:.2f}x the EventsExecutor's motion wall time. Whole command = start-up, trial, "
+          "shutdown and report.\n"
+          f"Engines: the motion on mujoco takes {mujoco:.2f}x the builtin engine's wall time (target <= 1.10: "
+          f"{'met' if mujoco <= 1.10 else 'NOT met'}); the hold phase adds {hold:.2f} s of wall time to the "
+          f"whole trial (target <= 3 s: {'met' if hold <= 3.0 else 'NOT met'}).")
     return 0
 
 

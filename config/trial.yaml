@@ -42,3 +42,18 @@ trial_executive:
     progress_period: 0.25            # s of trial time between progress lines
     home_tolerance: 0.002            # m: farther than this from the trial's start point, the arm is first moved there
     home_duration: 2.0               # s for that preliminary move
+
+    # Physics engine of the simulation backend (sim_backend engine): mujoco | builtin. A trial file's
+    # engine: and reach-and-grasp --engine take precedence.
+    engine: mujoco
+    # The hold phase after the grasp (sim_backend.hold; reach-and-grasp --no-hold skips it). The builtin
+    # engine, whose object is fixed, reports it as not available.
+    hold:
+      enabled: true
+      hold_time: 1.0                 # s of sim time under gravity alone (the table removed)
+      pull_rate: 50.0                # N/s, the ramp of the pull on the object's centre
+      pull_max: 40.0                 # N: a pull ends here without a slip
+      slip_threshold: 0.002          # m of displacement relative to the palm that counts as a slip
+      service: /sim_backend/hold_test
+      result_topic: /sim_backend/hold_result
+      wall_timeout: 60.0             # wall s for the whole phase (a failure of the backend ends it sooner)

@@ -1,4 +1,7 @@
-"""The reach-and-grasp trial end to end: real nodes, real DDS on loopback, lockstep simulation."""
+"""The reach-and-grasp trial end to end: real nodes, real DDS on loopback, lockstep simulation.
+
+These trials run on the builtin engine (``--engine builtin``), the reference whose numbers they
+check; test_grasp_trial_mujoco.py runs the main job's default, MuJoCo with the hold phase."""
 
 from __future__ import annotations
 
@@ -33,7 +36,7 @@ def _strip_run(report: dict[str, Any]) -> dict[str, Any]:
 @pytest.fixture(scope="module")
 def case_a(tmp_path_factory: pytest.TempPathFactory) -> tuple[int, Path, dict[str, Any]]:
     out = tmp_path_factory.mktemp("case_a")
-    code = main(["--case", "A", "--output", str(out), "--quiet"])
+    code = main(["--engine", "builtin", "--case", "A", "--output", str(out), "--quiet"])
     return code, out, json.loads((out / "report.json").read_text())
 
 
@@ -128,7 +131,7 @@ def test_case_a_plots_are_png(case_a: tuple[int, Path, dict[str, Any]]) -> None:
 
 
 def test_lockstep_is_deterministic(case_a: tuple[int, Path, dict[str, Any]], tmp_path: Path) -> None:
-    code = main(["--case", "A", "--output", str(tmp_path), "--quiet", "--no-plots"])
+    code = main(["--engine", "builtin", "--case", "A", "--output", str(tmp_path), "--quiet", "--no-plots"])
     assert code == 0
     again = json.loads((tmp_path / "report.json").read_text())
     assert _strip_run(again) == _strip_run(case_a[2])
@@ -146,7 +149,7 @@ def _far_trial(tmp_path: Path) -> Path:
 
 def test_unreachable_object_fails_in_planning(tmp_path: Path) -> None:
     path = _far_trial(tmp_path)
-    res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "--trial", str(path), "--output",
+    res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "--engine", "builtin", "--trial", str(path), "--output",
                           str(tmp_path / "out"), "--no-plots"], capture_output=True, text=True, timeout=180)
     assert res.returncode == 1, res.stdout + res.stderr
     assert "FAILED in phase 'plan'" in res.stderr
@@ -167,7 +170,7 @@ def test_a_node_refusing_its_parameters_fails_the_ready_phase(tmp_path: Path) ->
     text = trial_yaml.read_text()
     assert "lockstep_clock_every: 5" in text
     trial_yaml.write_text(text.replace("lockstep_clock_every: 5", "lockstep_clock_every: 0"))
-    res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "--case", "A", "--output",
+    res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "--engine", "builtin", "--case", "A", "--output",
                           str(tmp_path / "out"), "--no-plots", "--quiet"], capture_output=True, text=True,
                          timeout=180, env=dict(os.environ, GRASP_CONFIG_DIR=str(cfg)))
     assert res.returncode == 1, res.stdout + res.stderr
@@ -183,7 +186,7 @@ def test_bad_arguments_exit_2(tmp_path: Path) -> None:
 
 @pytest.mark.xdist_group("wall_clock")  # one process per node: the heaviest tests
 def test_processes_mode_gives_the_same_report(case_a: tuple[int, Path, dict[str, Any]], tmp_path: Path) -> None:
-    res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "--case", "A", "--processes",
+    res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "--engine", "builtin", "--case", "A", "--processes",
                           "--output", str(tmp_path), "--no-plots", "--quiet"], capture_output=True, text=True,
                          timeout=300)
     assert res.returncode == 0, res.stderr
@@ -195,7 +198,7 @@ def test_processes_mode_gives_the_same_report(case_a: tuple[int, Path, dict[str,
 @pytest.mark.xdist_group("wall_clock")  # one process per node: the heaviest tests
 def test_a_failing_trial_with_processes_stops_every_node(tmp_path: Path, domain_id: int) -> None:
     path = _far_trial(tmp_path)
-    res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "--trial", str(path), "--processes",
+    res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "--engine", "builtin", "--trial", str(path), "--processes",
                           "--output", str(tmp_path / "out"), "--no-plots", "--quiet"], capture_output=True, text=True,
                          timeout=180)
     assert res.returncode == 1, res.stdout + res.stderr          # a failure, not a crash
@@ -205,7 +208,7 @@ def test_a_failing_trial_with_processes_stops_every_node(tmp_path: Path, domain_
 
 @pytest.mark.xdist_group("wall_clock")  # one process per node: the heaviest tests
 def test_nodes_of_a_killed_trial_die_with_it(tmp_path: Path, domain_id: int) -> None:
-    proc = subprocess.Popen([str(Path(sys.executable).parent / "reach-and-grasp"), "--processes", "--output",
+    proc = subprocess.Popen([str(Path(sys.executable).parent / "reach-and-grasp"), "--engine", "builtin", "--processes", "--output",
                              str(tmp_path), "--no-plots", "--quiet"], stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     assert wait_for(lambda: len(nodes_on_domain(domain_id)) == 4, 60.0)
@@ -217,7 +220,7 @@ def test_nodes_of_a_killed_trial_die_with_it(tmp_path: Path, domain_id: int) -> 
 def test_case_c_clamps_the_out_of_limit_pips_and_says_so(tmp_path: Path) -> None:
     # Case C's planned PIPs (up to ~70 deg) exceed the hand's 65 deg limit: the trial file asks the
     # hand to clamp them, the report lists them, and the fingers still close on the cylinder.
-    code = main(["--case", "C", "--output", str(tmp_path), "--quiet", "--no-plots"])
+    code = main(["--engine", "builtin", "--case", "C", "--output", str(tmp_path), "--quiet", "--no-plots"])
     report = json.loads((tmp_path / "report.json").read_text())
     assert code == 0, report.get("message")
     clamped = report["hand"]["clamped_joints"]
@@ -229,6 +232,6 @@ def test_case_c_clamps_the_out_of_limit_pips_and_says_so(tmp_path: Path) -> None
     trial["hand"]["clamp_to_limits"] = False
     path = tmp_path / "c_strict.yaml"
     path.write_text(yaml.safe_dump(trial))
-    assert main(["--trial", str(path), "--output", str(tmp_path / "strict"), "--quiet", "--no-plots"]) == 1
+    assert main(["--engine", "builtin", "--trial", str(path), "--output", str(tmp_path / "strict"), "--quiet", "--no-plots"]) == 1
     strict = json.loads((tmp_path / "strict" / "report.json").read_text())
     assert strict["failed_phase"] == "grasp" and "index_pip" in strict["message"] and "limit" in strict["message"]

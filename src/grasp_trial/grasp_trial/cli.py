@@ -57,6 +57,12 @@ def _parser() -> argparse.ArgumentParser:
                         "sees nor disturbs other graphs; scripts/trial sets it for simulated runs")
     p.add_argument("--params-file", action="append", default=[], metavar="FILE",
                    help="a ROS parameter file for the trial's nodes (sections by node name, /** for all); repeatable")
+    p.add_argument("--engine", choices=("mujoco", "builtin"), default=None,
+                   help="the simulation backend's physics engine (default: the trial file's engine:, else "
+                        "trial.yaml's, mujoco); builtin is the reference engine of the tests (object fixed, "
+                        "frictionless finger contact)")
+    p.add_argument("--no-hold", action="store_true",
+                   help="skip the hold phase after the grasp (gravity and six pulls on the object, mujoco)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("-q", "--quiet", action="store_true", help="only the report: no progress lines, node logs from warnings up")
     return p
@@ -127,7 +133,12 @@ def _run(args: argparse.Namespace, ros_args: list[str]) -> int:
     recorder = Recorder(output / "trial.mcap", deferred=True)
     run_info = {"mode": mode, "processes": bool(args.processes), "executor": args.executor}
     # lockstep: /clock every Nth cycle only (the state-triggered drivers take their time from the states)
-    overrides = {"sim_backend": {"lockstep_clock_every": int(settings["lockstep_clock_every"])}} if mode == "lockstep" else {}
+    overrides: dict[str, dict[str, Any]] = (
+        {"sim_backend": {"lockstep_clock_every": int(settings["lockstep_clock_every"])}} if mode == "lockstep" else {})
+    engine = args.engine or trial.engine or str(settings["engine"])
+    if mode != "hardware":
+        overrides.setdefault("sim_backend", {})["engine"] = engine
+        run_info["engine"] = engine
     # The backend starts paused in lockstep: the executive resumes it once its goals are placed.
     bringup = Bringup(mode=mode, processes=args.processes, executor=args.executor,
                       log_dir=output / "logs" if args.processes else None, log_level="warn" if args.quiet else None,
@@ -136,7 +147,8 @@ def _run(args: argparse.Namespace, ros_args: list[str]) -> int:
 
     def make_executive(ctx: Any) -> TrialExecutive:
         holder["x"] = TrialExecutive(trial, arm, recorder, simulation=mode != "hardware", run_info=run_info,
-                                     quiet=args.quiet, paused_start=mode == "lockstep", context=ctx)
+                                     quiet=args.quiet, paused_start=mode == "lockstep", hold=not args.no_hold,
+                                     context=ctx)
         return holder["x"]
 
     say = (lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr, flush=True))
@@ -189,6 +201,8 @@ def _run(args: argparse.Namespace, ros_args: list[str]) -> int:
                 raise TrialFailure(exe.phase.name, f"node process(es) exited: {', '.join(dead)}")
             if bringup.error is not None:
                 raise TrialFailure(exe.phase.name, f"executor error: {bringup.error!r}")
+            if exe.sim_failure is not None:   # the backend stopped the simulation (ERROR on /diagnostics)
+                raise TrialFailure(exe.phase.name, exe.sim_failure)
         outcome = task.result()
         if isinstance(outcome, BaseException):
             raise outcome
@@ -198,6 +212,11 @@ def _run(args: argparse.Namespace, ros_args: list[str]) -> int:
         while exe.end_ns is not None and not exe.recorded_through(exe.end_ns) and time.monotonic() < drain:
             time.sleep(0.005)
         status, failed_phase, message = "success", None, "every phase succeeded"
+        if mode != "hardware" and engine == "mujoco":
+            from grasp_trial.scene_model import scene_files
+
+            exe.event("scene_model", **scene_files(output, overrides.get("sim_backend", {}), trial,
+                                                   exe.events.get("hold", {}).get("grasp_state")), publish=False)
     except TrialFailure as f:
         failed_phase, message = f.phase, f.message
     except KeyboardInterrupt:

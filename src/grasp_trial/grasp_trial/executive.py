@@ -19,8 +19,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from grasp_common.arm_model import ArmModel
-from grasp_common.ros import ThreadSafeActionClient, declare_from_yaml, ns_to_stamp
+from grasp_common.ros import LATCHED_QOS, ThreadSafeActionClient, declare_from_yaml, ns_to_stamp
 from grasp_planner.conversions import make_request, quaternion_from_axis, response_to_dict
 from rcl_interfaces.srv import SetParameters
 from rclpy.action import ActionClient
@@ -28,11 +29,14 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from std_srvs.srv import Trigger
 
 from grasp_interfaces.action import Grasp, Reach
 from grasp_interfaces.srv import PlanGrasp, SetObject
+from grasp_trial.hold import parse_result, run_hold, sim_duration
 from grasp_trial.recording import Recorder, message_class
 from grasp_trial.trial_config import TrialConfig
 
@@ -104,7 +108,7 @@ class TrialExecutive(Node):
 
     def __init__(self, trial: TrialConfig, arm: ArmModel, recorder: Recorder | None = None, *,
                  simulation: bool = True, run_info: dict[str, Any] | None = None, quiet: bool = False,
-                 paused_start: bool = False, **kwargs: Any) -> None:
+                 paused_start: bool = False, hold: bool = True, **kwargs: Any) -> None:
         super().__init__("trial_executive", **kwargs)
         self.p = declare_from_yaml(self, "trial.yaml", node_name="trial_executive")
         self.trial = trial
@@ -128,6 +132,14 @@ class TrialExecutive(Node):
         self.reach_client = ThreadSafeActionClient(self, Reach, self.p["reach_action"], callback_group=group)
         self.grasp_client = ThreadSafeActionClient(self, Grasp, self.p["grasp_action"], callback_group=group)
         self.events_pub = self.create_publisher(String, self.p["events_topic"], 10)
+        # The hold phase (grasp_trial.hold) and the backend's failure watch (an ERROR on /diagnostics).
+        self.hold_enabled = hold and bool(self.p["hold.enabled"]) and simulation
+        self.hold_client = self.create_client(Trigger, self.p["hold.service"], callback_group=group)
+        self._hold_results: dict[int, Any] = {}
+        self.create_subscription(String, self.p["hold.result_topic"], self._on_hold_result, LATCHED_QOS,
+                                 callback_group=group)
+        self.sim_failure: str | None = None
+        self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10, callback_group=group)
         self._arm_topic = next((e.partition(":")[0] for e in self.p["record_topics"] if "/manus/joint_states" in e),
                                "/manus/joint_states")
         self._hand_topic = next((e.partition(":")[0] for e in self.p["record_topics"]
@@ -150,6 +162,55 @@ class TrialExecutive(Node):
         self.motion_start_ns: int | None = None
         self.motion_start_wall: float | None = None
         self.motion_end_wall: float | None = None
+
+    # ------------------------------------------------------------------ hold phase, backend failure
+    def _on_hold_result(self, msg: String) -> None:
+        result = parse_result(msg.data)
+        if result is None:
+            return
+        waiting = self._hold_results.get(int(result["id"]))
+        if isinstance(waiting, Future) and not waiting.done():
+            waiting.set_result(result)
+        else:
+            self._hold_results[int(result["id"])] = result
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.hardware_id == "sim_backend" and status.level == DiagnosticStatus.ERROR and status.message:
+                self.sim_failure = self.sim_failure or status.message
+
+    async def _hold_phase(self) -> None:
+        """The ``hold`` phase (grasp_trial.hold): the backend's hold test, recorded as the ``hold`` event."""
+        self._enter("hold", sim_duration(self.p), wall_timeout=float(self.p["hold.wall_timeout"]))
+
+        async def set_parameters(params: list[Any]) -> tuple[bool, str]:
+            resp = await self.sim_params_client.call_async(SetParameters.Request(parameters=params))
+            bad = [r.reason for r in resp.results if not r.successful]
+            return (not bad, "; ".join(bad))
+
+        async def trigger() -> tuple[bool, str]:
+            resp = await self.hold_client.call_async(Trigger.Request())
+            return bool(resp.success), str(resp.message)
+
+        async def result_of(test_id: int) -> dict[str, Any]:
+            known = self._hold_results.get(test_id)
+            if isinstance(known, dict):
+                return known
+            future: Future = Future()
+            self._hold_results[test_id] = future
+            return await future  # type: ignore[no-any-return]
+
+        result = await run_hold(self.p, set_parameters, trigger, result_of)
+        self.event("hold", **result)
+        if result.get("error"):
+            raise TrialFailure("hold", str(result["error"]))
+        if not result.get("available"):
+            self.say(f"[hold] {result.get('reason')}")
+            return
+        forces = ", ".join(f"{d['direction']} " + ("none" if d["slip_force_n"] is None else f"{d['slip_force_n']:.1f}")
+                           for d in result.get("pulls", []))
+        self.say(f"[hold] {'held' if result.get('held') else 'NOT held'} under gravity (drift "
+                 f"{1e3 * result['gravity']['drift_m']:.3f} mm); slip forces (N): {forces}")
 
     # ------------------------------------------------------------------ recording and clocks
     def _recorder_cb(self, topic: str, type_name: str) -> Any:
@@ -389,5 +450,7 @@ class TrialExecutive(Node):
             raise TrialFailure("grasp", grasp_res.message)
         stopped = ", ".join(grasp_res.stopped_on_contact) or "none"
         self.say(f"[grasp] done: fingers stopped on contact: {stopped}")
+        if self.hold_enabled:
+            await self._hold_phase()
         self.phase = PhaseState("done")
         return self.events

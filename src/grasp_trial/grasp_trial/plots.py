@@ -140,4 +140,36 @@ def make_plots(data: TrialData, hand: HandModel, arm: ArmModel, folder: Path) ->
         out.append(plot_hand_tracking(data, folder / "hand_tracking.png"))
     if "reach_goal" in ev:
         out.append(plot_arm(data, arm, folder / "arm_reach.png"))
+    if ev.get("hold", {}).get("pulls"):
+        out.append(plot_hold(ev["hold"], folder / "hold.png"))
     return out
+
+
+def plot_hold(hold: dict[str, Any], path: Path) -> Path:
+    """The hold test: the object's displacement relative to the palm against the pull force, per direction,
+    and its drift under gravity alone."""
+    fig, (ax, axg) = plt.subplots(1, 2, figsize=(13, 4.6), gridspec_kw={"width_ratios": [2, 1]})
+    thr = 1e3 * float(hold["slip_threshold_m"])
+    for pull in hold["pulls"]:
+        s = np.asarray(pull["samples"], dtype=float).reshape(-1, 3)
+        label = pull["direction"] + (f": slips at {pull['slip_force_n']:.1f} N" if pull["slipped"] else ": no slip")
+        ax.plot(s[:, 1], 1e3 * s[:, 2], lw=1.5, label=label)
+    ax.axhline(thr, color="k", ls="--", lw=0.8, label=f"slip threshold {thr:g} mm")
+    ax.set_xlabel("pull force on the object's centre (N)")
+    ax.set_ylabel("displacement relative to the palm (mm)")
+    ax.set_yscale("symlog", linthresh=0.01)
+    ax.set_ylim(bottom=0.0)
+    ax.set_title(f"pulls from the state after the grasp ({hold['pull_rate_n_per_s']:g} N/s)")
+    ax.legend(fontsize=8)
+    g = np.asarray(hold.get("gravity", {}).get("samples", []), dtype=float).reshape(-1, 3)
+    axg.plot(g[:, 0], 1e3 * g[:, 2], color="k")
+    axg.axhline(thr, color="k", ls="--", lw=0.8)
+    axg.set_yscale("symlog", linthresh=0.01)
+    axg.set_ylim(bottom=0.0)
+    axg.set_xlabel("time after the table is removed (s)")
+    axg.set_ylabel("displacement (mm)")
+    axg.set_title("gravity alone: " + ("held" if hold.get("held") else "NOT held"))
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

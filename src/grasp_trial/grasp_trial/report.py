@@ -18,6 +18,7 @@ from grasp_common.hand_model import JOINT_NAMES
 from grasp_common.timelaw import PolynomialTrajectory
 from numpy.typing import NDArray
 
+from grasp_trial.hold import hold_markdown, hold_section
 from grasp_trial.trial_config import FINGER_ORDER
 
 Array = NDArray[np.float64]
@@ -284,6 +285,10 @@ def build_report(data: TrialData, arm: ArmModel, command_gap_warning: float = 0.
                                       "the fingers stop on contact, so reached angles differ from planned ones")
             break
     report["paper_reference"] = (trial.get("config", {}) or {}).get("paper_reference", {})
+    report["hold"] = hold_section(ev["hold"]) if "hold" in ev else {
+        "available": False, "reason": "not run (--no-hold, a hardware trial, or the trial ended before it)"}
+    if "scene_model" in ev:
+        report["scene_model"] = {k: ev["scene_model"].get(k) for k in ("model", "picture", "picture_reason")}
     report["warnings"] = list(dict.fromkeys(report["warnings"]))
     return report
 
@@ -358,6 +363,13 @@ def render_markdown(report: dict[str, Any]) -> str:
     if phases:
         lines += ["## Phases (s of sim time)", "", "| " + " | ".join(phases) + " |", "|" + "---|" * len(phases),
                   "| " + " | ".join(_fmt(v, 3) for v in phases.values()) + " |", ""]
+    if report.get("hold"):
+        lines += hold_markdown(report["hold"])
+    scene = report.get("scene_model")
+    if scene:
+        lines += ["## MuJoCo model", "", f"- model: `{scene['model']}` (python -m mujoco.viewer --mjcf={scene['model']})",
+                  (f"- the grasp's end, rendered: ![grasp]({scene['picture']})" if scene.get("picture") else
+                   f"- no picture of the grasp: {scene.get('picture_reason')}"), ""]
     control = report.get("control")
     if control:
         lines += ["## Control loops (commands during the motion)", "", "| driver | commands | median period (ms) | "

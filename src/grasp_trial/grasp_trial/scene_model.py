@@ -102,3 +102,27 @@ def object_centre(joints: dict[str, list[float]], default: list[float]) -> list[
     """Where the camera looks: the object's centre when posed, else ``default``."""
     obj = joints.get("object")
     return [float(v) for v in (obj[:3] if obj else np.asarray(default, dtype=float))]
+
+
+def scene_files(output: Path, overrides: dict[str, Any], trial: Any, grasp_state: dict[str, Any] | None
+                ) -> dict[str, Any]:
+    """Write ``model.xml`` and, where EGL renders, ``grasp.png`` into ``output``; return what was written.
+
+    ``grasp_state`` is the state right after the grasp as the hold test records it (``arm`` angles,
+    ``hand`` joint angles by name, ``object`` pose); without it (the hold phase skipped) there is no
+    picture, and the returned ``picture_reason`` says so.
+    """
+    p = scene_parameters(overrides, trial)
+    model = write_model(output / "model.xml", p)
+    out: dict[str, Any] = {"model": model.name, "picture": None, "picture_reason": None}
+    if not grasp_state:
+        out["picture_reason"] = "no state of the grasp's end to pose the model in (the hold phase did not run)"
+        return out
+    obj = grasp_state.get("object")
+    joints = grasp_joints(list(grasp_state["arm"]), dict(grasp_state["hand"]),
+                          (obj[0], obj[1]) if obj else None)
+    png = output / "grasp.png"
+    reason = render_grasp(model, joints, object_centre(joints, list(p["object.position"])), png)
+    out["picture"] = png.name if reason is None else None
+    out["picture_reason"] = reason
+    return out

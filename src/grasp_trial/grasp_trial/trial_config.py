@@ -32,6 +32,8 @@ class TrialConfig:
     clamp_to_limits: bool = False
     paper_reference: dict[str, list[float]] = field(default_factory=dict)
     source: str = ""
+    engine: str = ""
+    """The simulation backend's physics engine for this trial (builtin | mujoco; "" = trial.yaml's)."""
 
     @property
     def total_time(self) -> float:
@@ -114,6 +116,9 @@ def load_trial(path: str | os.PathLike[str]) -> TrialConfig:
     if not isinstance(clamp, bool):
         raise ConfigError(f"{where}: hand.clamp_to_limits must be true or false, got {clamp!r}")
     ref = d.get("paper_reference") or {}
+    engine = str(d.get("engine", "") or "")
+    if engine not in ("", "builtin", "mujoco"):
+        raise ConfigError(f"{where}: engine must be builtin or mujoco, got {engine!r}")
     return TrialConfig(
         name=str(d.get("name", p.stem)),
         description=str(d.get("description", "")),
@@ -130,4 +135,5 @@ def load_trial(path: str | os.PathLike[str]) -> TrialConfig:
         clamp_to_limits=clamp,
         paper_reference={k: [float(v) for v in vals] for k, vals in ref.items()},
         source=str(p),
+        engine=engine,
     )

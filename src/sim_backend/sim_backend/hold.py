@@ -104,6 +104,10 @@ class HoldTest:
         engine.set_table(False)
         self._snapshot = engine.save_state()
         self._ref = np.asarray(engine.object_in_hand(), dtype=float)
+        pose = engine.object_world_pose()
+        self.grasp_state = {"arm": list(engine.arm_snapshot().position),
+                            "hand": dict(zip(engine.hand_joint_names, engine.hand_arrays()[0].tolist(), strict=True)),
+                            "object": None if pose is None else [pose[0].tolist(), pose[1].tolist()]}
         self._phase = -1                   # -1: gravity; 0..5: pull direction k
         self._t0 = engine.time_ns
         self._cycles = 0
@@ -177,5 +181,5 @@ class HoldTest:
             "started_s": self.started_ns / NS_PER_S, "ended_s": engine.time_ns / NS_PER_S,
             "hold_time_s": s.hold_time, "pull_rate_n_per_s": s.pull_rate, "pull_max_n": s.pull_max,
             "slip_threshold_m": s.slip_threshold, "held": bool(self.gravity.get("held", False)),
-            "gravity": self.gravity, "pulls": self.pulls,
+            "gravity": self.gravity, "pulls": self.pulls, "grasp_state": self.grasp_state,
         }
