@@ -212,11 +212,6 @@ def _run(args: argparse.Namespace, ros_args: list[str]) -> int:
         while exe.end_ns is not None and not exe.recorded_through(exe.end_ns) and time.monotonic() < drain:
             time.sleep(0.005)
         status, failed_phase, message = "success", None, "every phase succeeded"
-        if mode != "hardware" and engine == "mujoco":
-            from grasp_trial.scene_model import scene_files
-
-            exe.event("scene_model", **scene_files(output, overrides.get("sim_backend", {}), trial,
-                                                   exe.events.get("hold", {}).get("grasp_state")), publish=False)
     except TrialFailure as f:
         failed_phase, message = f.phase, f.message
     except KeyboardInterrupt:
@@ -226,6 +221,13 @@ def _run(args: argparse.Namespace, ros_args: list[str]) -> int:
         wall = time.monotonic() - wall0
         bringup.halt()
         exe_node = holder.get("x")
+        if exe_node is not None and status == "success" and mode != "hardware" and engine == "mujoco":
+            # after the trial's wall time: the MuJoCo model as MJCF and, where EGL renders, grasp.png
+            from grasp_trial.scene_model import scene_files
+
+            exe_node.event("scene_model", **scene_files(output, overrides.get("sim_backend", {}), trial,
+                                                        exe_node.events.get("hold", {}).get("grasp_state")),
+                           publish=False)
         if exe_node is not None:
             sim = (exe_node.now_ns() - sim0) / 1e9 if sim0 is not None else float("nan")
             run_info.update({"wall_s": round(wall, 3), "trial_time_s": round(sim, 3),
