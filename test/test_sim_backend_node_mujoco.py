@@ -163,3 +163,14 @@ def test_an_unstable_model_stops_with_zero_torque_and_an_error_on_diagnostics(ro
     n = len(probe.arm)
     assert wait_for(lambda: len(probe.arm) > n, 5.0) or True   # (states may stop: lockstep cannot advance)
     assert sim.sim.time_ns == held
+
+
+def test_realtime_on_mujoco_publishes_both_streams_on_their_grids(ros_context: Any, spin: Any) -> None:
+    sim = mujoco_backend(ros_context, clock_mode="realtime")
+    probe = Probe(ros_context)
+    spin(sim, arm_pd(ros_context), hand_pd(ros_context), probe)
+    assert wait_for(lambda: len(probe.arm) > 50 and len(probe.hand) > 50, 30.0)
+    with probe.lock:
+        stamps = [stamp_to_ns(m.header.stamp) for m in probe.hand]
+    assert stamps == sorted(stamps) and all(s % (2 * MS) == 0 for s in stamps)
+    assert sim.sim.time_ns > 0 and sim.sim.failure is None
