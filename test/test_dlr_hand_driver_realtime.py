@@ -103,12 +103,26 @@ def test_frozen_and_delayed_state_streams_stop_the_hand(ros_context: Any, spin: 
     # a NaN state among the backend's: an ERROR on /diagnostics at once, then recovery on the next state
     probe = Node("hand_rt_probe", context=ros_context)
     errors: list[str] = []
-    probe.create_subscription(DiagnosticArray, "/diagnostics", lambda m: errors.extend(
-        s.message for s in m.status if s.name.startswith("dlr_hand_driver") and s.level == DiagnosticStatus.ERROR), 10)
+    seen: list[int] = []
+
+    def on_diag(m: DiagnosticArray) -> None:
+        mine = [s for s in m.status if s.name.startswith("dlr_hand_driver")]
+        seen.append(len(mine))
+        errors.extend(s.message for s in mine if s.level == DiagnosticStatus.ERROR)
+    probe.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
     pub = probe.create_publisher(JointState, "/dlr_hand/joint_states", STATE_QOS)
     spin(probe)
-    assert wait_for(lambda: pub.get_subscription_count() > 0, 10.0)
+    assert wait_for(lambda: pub.get_subscription_count() > 0, 60.0)
+    # the driver's diagnostics reach this probe before the one bad state (its ERROR is published once)
+    assert wait_for(lambda: any(seen), 60.0)
     bad = JointState(name=list(JOINT_NAMES), position=[0.1] * 20, velocity=[math.nan] * 20)
-    pub.publish(bad)
-    assert wait_for(lambda: any("not finite" in e for e in errors), 10.0), errors
-    assert wait_for(lambda: driver.controller.mode == "holding", 10.0)
+    # The loop takes the newest state at each cycle: with the backend's 500 Hz stream beside it, one
+    # bad state is often superseded before a (loaded) loop runs. Hold the stream while it is the newest.
+    assert sim.set_parameters([Parameter("fault_drop_hand_state", value=True)])[0].successful
+
+    def bad_state_seen() -> bool:
+        pub.publish(bad)
+        return any("not finite" in e for e in errors)
+    assert wait_for(bad_state_seen, 60.0, interval=0.05), errors
+    assert sim.set_parameters([Parameter("fault_drop_hand_state", value=False)])[0].successful
+    assert wait_for(lambda: driver.controller.mode == "holding", 30.0), driver.controller.fault

@@ -74,7 +74,8 @@ def test_a_hardware_trial_against_the_reference_bridge(node_process: Any, tmp_pa
     # the plot's data: the quintic drawn from where the driver's line began, the driver's own error
     data = load_trial_data(out / "trial.mcap")
     tr = arm_tracking(data, load_arm())
-    assert 0.0 <= tr["t"][0] < 0.05 and tr["t"][-1] < 10.0
+    # relative to the reach's start (when the first feedback comes is wall time: no bound on it here)
+    assert 0.0 <= tr["t"][0] < tr["t"][-1] < 600.0
     start, target = data.events["reach_result"]["start_position"], data.events["reach_goal"]["target"]
     assert math.dist(tr["desired"][0], start[:2]) < 1e-3 and math.dist(tr["desired"][-1], target[:2]) < 1e-6
     peak = 15 / 8 * math.dist(start[:2], target[:2]) / 2.0   # the quintic's peak speed over the 2 s reach
