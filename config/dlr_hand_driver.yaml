@@ -17,7 +17,25 @@ dlr_hand_driver:
     # joints: zero torque, the active goal aborted, an error on /diagnostics; the next valid state
     # recovers (the hand then holds the position measured at that moment). Measured on the node clock:
     # sim time with use_sim_time (so a slow lockstep run is never "stale"), wall time on hardware.
-    state_timeout: 0.1                    # s
+    state_timeout: 0.2                    # s (also the wall-clock watchdog's timeout, timer trigger: below)
+    # --- safety supervisor (grasp_common.safety; the README's "Safety" section) -------------------
+    # Watchdog on WALL time in every clock mode: no joint state message at all for the timeout (at two
+    # checks in a row, every timeout / watchdog_checks) -> the same safe stop, repeated at every check;
+    # the next valid state recovers. Reaction time between the timeout and timeout x (1 + 2 /
+    # watchdog_checks): 0.2-0.28 s. Why 0.2 s: a bridge at >= 250 Hz with gaps up to 50 ms must never
+    # trip it, and on a loaded 2-core machine the driver's own process stalls too (a healthy 260-410 Hz
+    # bridge tripped 0.1 s); 0.2 s is 4x the largest tolerated gap. Range 0.01-1 s.
+    # Lockstep (trigger state): the backend waits for its slowest participant and re-sends its states
+    # after lockstep_resend_timeout (0.5 s; paused: every 0.05 s): 1.5 s of wall time. Range 0.1-10 s.
+    lockstep_state_timeout: 1.5           # s of wall time
+    watchdog_checks: 5                    # watchdog checks per timeout
+    # Stamps (malformed -> the safe stop; the state is never used): backwards; ahead of the driver's
+    # clock by more than max_stamp_lead; advancing faster than wall time by more than max_stamp_jump
+    # (10 control periods) against the least-delayed state of the last stamp_window.
+    max_stamp_lead: 0.25                  # s (range 0.001-10)
+    max_stamp_jump: 0.02                  # s (range 0.001-1)
+    stamp_window: 1.0                     # s of wall time (range 0.01-10)
+    shutdown_ack_timeout: 0.5             # s: on exit, wait this long at most for the zero-torque command's acknowledgement
 
     # Joint-space PD per joint kind: tau = sat(kp (q_d - q) + kd (qd_d - qd), tau_max).
     # The DIP is not driven (coupled 1:1 to the PIP by the mechanism): its command effort is always 0.

@@ -17,7 +17,32 @@ manus_driver:
     state_topic: /manus/joint_states
     command_topic: /manus/joint_commands
     diagnostics_topic: /diagnostics
-    state_timeout: 0.1                  # s without a new joint state (at two checks in a row) -> zero torque, goal aborted
+    # --- safety supervisor (grasp_common.safety; the README's "Safety" section) ----------------
+    # Watchdog on WALL time in every clock mode: no joint state message at all for the timeout, at
+    # two checks in a row (checks every timeout / watchdog_checks), -> zero torque (repeated at every
+    # check), the goal aborted with the reason, ERROR on /diagnostics; the next valid state recovers
+    # (the arm then holds where it is). Reaction time: between the timeout and timeout x (1 + 2 /
+    # watchdog_checks), i.e. 0.2-0.28 s with these values. Why 0.2 s: a bridge at >= 250 Hz with
+    # gaps up to 50 ms must never trip it, and on a loaded 2-core machine the driver's own process
+    # also stalls (a healthy 260-410 Hz bridge tripped 0.1 s): 0.2 s is 4x the largest tolerated gap
+    # and 50 periods at 250 Hz, yet short against the arm's motion (at the reach's peak 0.19 m/s, the
+    # arm moves 38 mm in 0.2 s). Range 0.01-1 s. The same timeout on the node clock (sim time when
+    # use_sim_time) also catches a stream whose stamps stop advancing (a frozen bridge).
+    state_timeout: 0.2                  # s (timer trigger: hardware, --realtime)
+    # Lockstep (trigger: state): the backend waits for its slowest participant and re-sends the
+    # states after lockstep_resend_timeout (0.5 s wall; paused: every 0.05 s), so a healthy lockstep
+    # stream can pause about 0.5 s; 1.5 s leaves 1 s for a loaded machine. Range 0.1-10 s.
+    lockstep_state_timeout: 1.5         # s of wall time (trigger state)
+    watchdog_checks: 5                  # watchdog checks per timeout
+    # Stamps (malformed -> zero torque, abort, ERROR; never used for control): going backwards;
+    # ahead of the driver's clock (system time, or sim time once /clock came) by more than
+    # max_stamp_lead; or advancing faster than wall time by more than max_stamp_jump (10 control
+    # periods) against the least-delayed state of the last stamp_window (delays and bursts never
+    # count; a lockstep backend faster than real time gains at most one state period per state).
+    max_stamp_lead: 0.25                # s (range 0.001-10)
+    max_stamp_jump: 0.02                # s (range 0.001-1)
+    stamp_window: 1.0                   # s of wall time (range 0.01-10)
+    shutdown_ack_timeout: 0.5           # s: on exit, wait this long at most for the zero-torque command to be acknowledged
     default_duration: 2.0               # s, used when a goal's duration is 0
     default_settle: 1.0                 # s, used when a goal's settle_time is negative
     success_tolerance: 0.001            # m, largest final CMC error of a successful reach

@@ -235,7 +235,7 @@ def test_silent_state_stream_is_stale(ros_context, spin):
 
 def test_timer_trigger_holds_at_rest_with_zero_torque(ros_context, spin):
     """trigger: timer on the node clock; the plant does not move (torque exactly zero at rest)."""
-    driver, plant, client = start(ros_context, spin, trigger="timer", use_sim_time=False, state_timeout=10.0)
+    driver, plant, client = start(ros_context, spin, trigger="timer", use_sim_time=False, state_timeout=1.0)
     # the plant advances on each command with a new-enough stamp: here commands carry the last
     # state's stamp, so it steps once per state; at rest the hold torque is exactly zero
     assert wait_for(lambda: len(plant.commands) > 50, 10.0)

@@ -34,6 +34,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from grasp_common.hand_model import load_hand
 from grasp_common.loop_timing import LoopTiming
+from grasp_common.safety import SafetyLimits, SafetySupervisor
 from grasp_common.ros import (
     STATE_QOS,
     STREAM_WRITER_QOS,
@@ -46,6 +47,7 @@ from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -101,6 +103,11 @@ class DlrHandDriverNode(Node):
         fb_rate = float(p["feedback_rate"])
         self._feedback_period_ns = round(1e9 / fb_rate) if fb_rate > 0 else None
         self._state_topic = str(p["state_topic"])
+        self.safety = SafetySupervisor(SafetyLimits.from_params(p), lockstep=self._trigger == "state")
+        for key in ("watchdog_checks", "shutdown_ack_timeout"):
+            if not (math.isfinite(float(p[key])) and float(p[key]) > 0.0):
+                raise ValueError(f"parameter {key} must be > 0, got {p[key]!r}")
+        self._closing = False
 
         self._lock = threading.RLock()
         self._latest: _Latest | None = None
@@ -129,10 +136,14 @@ class DlrHandDriverNode(Node):
             self.create_timer(1.0 / rate, self._on_tick, callback_group=MutuallyExclusiveCallbackGroup())
         self.create_timer(max(self._state_timeout_ns / 4e9, 1e-3), self._on_watchdog,
                           callback_group=MutuallyExclusiveCallbackGroup())
+        # Wall-clock timers: they run when sim time stops (a killed or frozen backend).
+        self.create_timer(self.safety.timeout_ns / 1e9 / float(p["watchdog_checks"]), self._on_wall_watchdog,
+                          clock=steady, callback_group=MutuallyExclusiveCallbackGroup())
         diag_rate = float(p["diagnostics_rate"])
-        if diag_rate > 0:
-            self.create_timer(1.0 / diag_rate, self._publish_diagnostics, clock=steady,
-                              callback_group=MutuallyExclusiveCallbackGroup())
+        if not (math.isfinite(diag_rate) and diag_rate >= 1.0):
+            raise ValueError(f"parameter diagnostics_rate must be >= 1 Hz, got {diag_rate}")
+        self.create_timer(1.0 / diag_rate, self._publish_diagnostics, clock=steady,
+                          callback_group=MutuallyExclusiveCallbackGroup())
         # A goal runs in the control cycles; its execute callback runs once its outcome is known.
         self._action = ActionServer(self, Grasp, "~/grasp", execute_callback=self._deferred.finish,
                                     goal_callback=self._on_goal, handle_accepted_callback=self._on_accepted,
@@ -148,7 +159,8 @@ class DlrHandDriverNode(Node):
 
     def _on_state(self, msg: JointState) -> None:
         with self._lock:
-            self._handle_state(msg)
+            if not self._closing:
+                self._handle_state(msg)
 
     def _now_ns(self) -> int:
         """The node clock (sim time with use_sim_time): arrival times and staleness are measured on it."""
@@ -157,16 +169,16 @@ class DlrHandDriverNode(Node):
     def _handle_state(self, msg: JointState) -> None:
         now = self._now_ns()
         stamp = stamp_to_ns(msg.header.stamp)
+        malformed = self.safety.state(stamp, time.monotonic_ns(), now if now > 0 else None)
         try:
             q, qd = self._reader.read(msg.name, msg.position, msg.velocity)
         except StateError as exc:
+            malformed = str(exc)
+        if malformed is not None:   # never used: zero torque, the goal aborted, at once
             self._latest = None
-            self._stop(f"{exc} (on {self._state_topic})", stamp)
+            self._stop(f"{malformed} (on {self._state_topic})", stamp)
             return
-        if self._fresh.received(stamp, now):
-            outcome = self.controller.preempt("joint state time went backwards (clock restarted)")
-            if outcome is not None:
-                self._deliver(outcome)
+        self._fresh.received(stamp, now)
         if self._trigger == "state":
             problem = self._fresh.problem(now)
             if problem is not None:
@@ -178,7 +190,8 @@ class DlrHandDriverNode(Node):
 
     def _on_tick(self) -> None:
         with self._lock:
-            self._tick()
+            if not self._closing:
+                self._tick()
 
     def _tick(self) -> None:
         latest = self._latest
@@ -187,15 +200,28 @@ class DlrHandDriverNode(Node):
                 self._stop(self.controller.fault or "no valid joint state", self._fresh.stamp_ns)
             return
         clock_ns = self._now_ns()
-        problem = self._fresh.problem(clock_ns, clock_ns if self._sim_time() else None)
+        problem = self.safety.silence or self._fresh.problem(clock_ns, clock_ns if self._sim_time() else None)
         if problem is not None:
             self._stop(f"{problem} on {self._state_topic}", latest.stamp_ns)
             return
         self._cycle(clock_ns, latest.stamp_ns, latest.q, latest.qd)
 
+    def _on_wall_watchdog(self) -> None:
+        """The supervisor's wall-clock watchdog: zero torque (again at every check) while states are silent."""
+        with self._lock:
+            if self._closing:
+                return
+            problem = self.safety.check(time.monotonic_ns())
+            if problem is not None:
+                self._latest = None
+                self._stop(f"{problem} on {self._state_topic}",
+                           self._fresh.stamp_ns if self._fresh.stamp_ns is not None else self._now_ns())
+
     def _on_watchdog(self) -> None:
         """Node-clock check, for when no state comes (state trigger: no cycle runs then)."""
         with self._lock:
+            if self._closing:
+                return
             if self.controller.mode not in ("holding", "moving") or self._fresh.stamp_ns is None:
                 return
             problem = self._fresh.problem(self._now_ns())
@@ -375,6 +401,10 @@ class DlrHandDriverNode(Node):
             "mode": mode,
             "trigger": self._trigger,
             "state_age_s": f"{age:.4f}",
+            "state_age_wall_s": f"{self.safety.age_s(time.monotonic_ns()):.4f}",
+            "watchdog_timeout_s": f"{self.safety.timeout_ns / 1e9:g} ({self.safety.timeout_name})",
+            "watchdog_trips_total": str(self.safety.trips),
+            "malformed_stamps_total": str(self.safety.malformed),
             **self.timing.diagnostic_values(),  # the control cycles since the previous diagnostics
             "cycles": str(self._cycles),
             "saturated_cycles": str(self._saturated_cycles),
@@ -386,6 +416,19 @@ class DlrHandDriverNode(Node):
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(arr)
+
+    def on_shutdown(self) -> None:
+        """Last words (SIGINT, SIGTERM, an exception; called by ``run_node``): abort the goal and send
+        a zero-effort command for every joint, the last message on the command topic."""
+        with self._lock:
+            self._closing = True
+            outcome = self.controller.safe_stop("the driver is shutting down").outcome
+            if outcome is not None:
+                self._deliver(outcome)
+            cmd = JointState(name=list(self._names), effort=[0.0] * len(self._names))
+            cmd.header.stamp = ns_to_stamp(self._fresh.stamp_ns if self._fresh.stamp_ns is not None else self._now_ns())
+            self._cmd_pub.publish(cmd)
+        self._cmd_pub.wait_for_all_acked(Duration(nanoseconds=round(float(self._p["shutdown_ack_timeout"]) * 1e9)))
 
     def destroy_node(self) -> None:
         """Abort goals still waiting, then destroy the node."""

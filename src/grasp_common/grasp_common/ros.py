@@ -2,13 +2,15 @@
 
 - QoS profiles for the hardware topics and latched topics.
 - :func:`declare_from_yaml`: declare a node's parameters with the defaults of its file in config/.
-- :func:`run_node`: a ``main()`` body that spins a node and shuts down cleanly on SIGINT/SIGTERM.
+- :func:`run_node`: a ``main()`` body that spins a node and shuts down cleanly on SIGINT/SIGTERM
+  (a node's ``on_shutdown()`` runs first, with the context still valid: the drivers' zero torque).
 - Conversions between ``builtin_interfaces/Time`` and integer nanoseconds.
 """
 
 from __future__ import annotations
 
 import os
+import signal
 import sys
 import threading
 import time
@@ -263,6 +265,10 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None, *,
              node_name: str = "") -> int:
     """Run one node until SIGINT/SIGTERM, then shut down cleanly; return a process exit code.
 
+    On SIGINT, SIGTERM or an exception out of a callback (exit code 1, one line on stderr) the
+    node's ``on_shutdown()``, when it has one, runs while the context is still valid (the drivers
+    publish their zero-torque command there), then the node is destroyed.
+
     The command line is ``NAME [-h] [--executor events|single|multi] [--ros-args ...]``; the
     executor defaults to ``$GRASP_EXECUTOR``, else ``events`` (rclpy's EventsExecutor: a driver's
     500 Hz loop at about half the CPU and jitter of the SingleThreadedExecutor; see the README).
@@ -293,23 +299,40 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None, *,
         print(f"{prog}: error: {what} (see --help; executors: {', '.join(EXECUTORS)})", file=sys.stderr)
         return 2
     context = Context()
-    # A non-default context gets no signal handlers unless asked: SIGINT/SIGTERM must end spin().
-    rclpy.init(args=argv, context=context, signal_handler_options=SignalHandlerOptions.ALL)
+    # The signals only ask the spin loop to stop: the context stays valid until the node's
+    # on_shutdown() has run (a driver then still publishes its zero-torque command), and no
+    # callback meets a context shut down under it (rclpy's own handlers shut it down at once:
+    # "[FATAL] Exception in callback", a pybind11 RuntimeError at exit).
+    rclpy.init(args=argv, context=context, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    signals = (signal.SIGINT, signal.SIGTERM)
+    previous = {sig: signal.signal(sig, lambda _sig, _frame: stop.set()) for sig in signals}
     node: Node | None = None
     executor = make_executor(kind, context)
     code = 0
     try:
         node = factory(context=context)
         executor.add_node(node)
-        spin_until_shutdown(executor, context)
+        spin_until_shutdown(executor, context, stop.is_set)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ConfigError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         code = 2
+    except Exception as exc:  # a callback failed: one line, then the same safe shutdown
+        print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        code = 1
     finally:
+        if node is not None and hasattr(node, "on_shutdown"):
+            try:
+                node.on_shutdown()
+            except Exception as exc:  # noqa: BLE001 - reported in one line; the shutdown goes on
+                print(f"error at shutdown: {type(exc).__name__}: {exc}", file=sys.stderr)
+                code = code or 1
         executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return code

@@ -32,6 +32,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point
 from grasp_common.arm_model import load_arm
 from grasp_common.loop_timing import LoopTiming
+from grasp_common.safety import SafetyLimits, SafetySupervisor
 from grasp_common.ros import (
     STATE_QOS,
     STREAM_WRITER_QOS,
@@ -43,6 +44,8 @@ from grasp_common.ros import (
 )
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -67,7 +70,7 @@ class ManusDriverNode(Node):
         self.trigger = str(p["trigger"])
         if self.trigger not in ("timer", "state"):
             raise ValueError(f"parameter 'trigger' must be 'timer' or 'state', got {self.trigger!r}")
-        for key in ("control_rate", "state_timeout", "diagnostics_rate"):
+        for key in ("control_rate", "state_timeout", "diagnostics_rate", "watchdog_checks", "shutdown_ack_timeout"):
             if not (isinstance(p[key], (int, float)) and math.isfinite(p[key]) and p[key] > 0):
                 raise ValueError(f"parameter '{key}' must be a positive number, got {p[key]!r}")
         if not (isinstance(p["feedback_rate"], (int, float)) and p["feedback_rate"] >= 0):
@@ -81,6 +84,9 @@ class ManusDriverNode(Node):
         self.controller = ReachController(self.arm, self.settings)
         self.world_frame = str(p["world_frame"])
         self._timeout_ns = round(float(p["state_timeout"]) * 1e9)
+        self.safety = SafetySupervisor(SafetyLimits.from_params(p), lockstep=self.trigger == "state")
+        self._shutdown_ack = float(p["shutdown_ack_timeout"])
+        self._closing = False
         self._feedback_period_ns = round(1e9 / p["feedback_rate"]) if p["feedback_rate"] > 0 else 0
         self._names = list(self.arm.joint_names)
         self._lock = threading.RLock()
@@ -123,7 +129,12 @@ class ManusDriverNode(Node):
             self._timer = self.create_timer(1.0 / float(p["control_rate"]), self._on_timer)
         else:   # watchdog only: cycles come with the states
             self._timer = self.create_timer(float(p["state_timeout"]) / 4.0, self._on_watchdog)
-        self._diag_timer = self.create_timer(1.0 / float(p["diagnostics_rate"]), self._publish_diagnostics)
+        # Wall-clock timers: they run when sim time stops (a killed or frozen backend).
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._wall_watchdog = self.create_timer(self.safety.timeout_ns / 1e9 / float(p["watchdog_checks"]),
+                                                self._on_wall_watchdog, clock=steady)
+        self._diag_timer = self.create_timer(1.0 / float(p["diagnostics_rate"]), self._publish_diagnostics,
+                                             clock=steady)
         self.get_logger().info(
             f"manus driver: trigger {self.trigger}, control_rate {p['control_rate']} Hz, kp {self.settings.kp} N/m, "
             f"kd {self.settings.kd} N s/m, state {p['state_topic']}, commands {p['command_topic']}")
@@ -155,9 +166,26 @@ class ManusDriverNode(Node):
         self._qd = np.array([msg.velocity[i] for i in idx])
         return None
 
+    def _clock_for_stamps(self) -> int | None:
+        """The node clock for the stamp lead check; None on sim time before the first /clock."""
+        now = self._now_ns()
+        return now if now > 0 else None
+
     def _on_state(self, msg: JointState) -> None:
         stamp = stamp_to_ns(msg.header.stamp)
         with self._lock:
+            if self._closing:
+                return
+            malformed = self.safety.state(stamp, time.monotonic_ns(), self._clock_for_stamps())
+            if malformed is not None:   # never used: zero torque, the goal aborted, at once
+                self._state_problem = malformed
+                self._fresh_ns = self._now_ns()
+                self._state_stamp_ns = None
+                self._answered_ns = None
+                cycle = self.controller.set_fault(malformed, stamp)
+                self._warn_fault(malformed)
+                self._publish(cycle, stamp, self._now_ns())
+                return
             repeated = stamp != 0 and stamp == self._state_stamp_ns
             if not repeated:
                 self._fresh_ns = self._now_ns()
@@ -180,8 +208,10 @@ class ManusDriverNode(Node):
     def _on_timer(self) -> None:
         now = self._now_ns()
         with self._lock:
+            if self._closing:
+                return
             self.timing.tick(time.monotonic_ns())
-            problem = self._freshness_problem(now)
+            problem = self.safety.silence or self._freshness_problem(now)
             if problem is not None:
                 cycle = self.controller.set_fault(problem, now)
                 self._warn_fault(problem)
@@ -191,9 +221,24 @@ class ManusDriverNode(Node):
             cycle = self.controller.step(now, self._q, self._qd)
             self._publish(cycle, self._state_stamp_ns, now)
 
+    def _on_wall_watchdog(self) -> None:
+        """The supervisor's wall-clock watchdog: zero torque (again at every check) while states are silent."""
+        with self._lock:
+            if self._closing:
+                return
+            problem = self.safety.check(time.monotonic_ns())
+            if problem is None:
+                return
+            now = self._now_ns()
+            cycle = self.controller.set_fault(problem, now)
+            self._warn_fault(problem)
+            self._publish(cycle, self._state_stamp_ns if self._state_stamp_ns is not None else now, now)
+
     def _on_watchdog(self) -> None:
         now = self._now_ns()
         with self._lock:
+            if self._closing:
+                return
             problem = self._freshness_problem(now)
             if problem is None or self._state_stamp_ns is None:
                 return
@@ -300,6 +345,7 @@ class ManusDriverNode(Node):
             fault = ctl.fault
             if fault is None and self._fresh_ns is not None and now - self._fresh_ns > self._timeout_ns:
                 fault = self._freshness_problem(now, check=False)
+            fault = fault or self.safety.silence
             cycles = ctl.cycles - self._cycles_at_diag
             saturated = ctl.saturated_cycles - self._saturated_at_diag
             period = (now - self._diag_ns) / 1e9 if self._diag_ns is not None and now > self._diag_ns else 0.0
@@ -326,6 +372,10 @@ class ManusDriverNode(Node):
                 "tracking_error_m": f"{ctl.last_error:.6f}",
                 "torque_nm": str([round(float(t), 4) for t in ctl.last_tau]),
                 "state_age_s": f"{(now - self._fresh_ns) / 1e9:.3f}" if self._fresh_ns is not None else "inf",
+                "state_age_wall_s": f"{self.safety.age_s(time.monotonic_ns()):.3f}",
+                "watchdog_timeout_s": f"{self.safety.timeout_ns / 1e9:g} ({self.safety.timeout_name})",
+                "watchdog_trips_total": str(self.safety.trips),
+                "malformed_stamps_total": str(self.safety.malformed),
                 "cmc_m": str([round(float(v), 5) for v in self.arm.ee_to_cmc(pos)]) if pos is not None else "[]",
                 "last_refusal": self._last_rejection,
             }
@@ -333,6 +383,22 @@ class ManusDriverNode(Node):
             msg = DiagnosticArray(status=[status])
             msg.header.stamp = ns_to_stamp(now)
         self._diag_pub.publish(msg)
+
+    # ------------------------------------------------------------------ shutdown
+    def on_shutdown(self) -> None:
+        """Last words (SIGINT, SIGTERM, an exception; called by ``run_node``): abort the goal and send
+        a zero-effort command for every joint, the last message on the command topic."""
+        with self._lock:
+            self._closing = True
+            cycle = self.controller.set_fault("the driver is shutting down")
+            handle, self._goal_handle = self._goal_handle, None
+            if cycle.outcome is not None and handle is not None:
+                self._conclude(handle, cycle.outcome)
+            cmd = JointState(name=list(self._names), effort=[0.0] * len(self._names))
+            cmd.header.stamp = ns_to_stamp(self._state_stamp_ns if self._state_stamp_ns is not None else self._now_ns())
+            self._cmd_pub.publish(cmd)
+            self._last_command = cmd
+        self._cmd_pub.wait_for_all_acked(Duration(nanoseconds=round(self._shutdown_ack * 1e9)))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -1,0 +1,197 @@
+"""The safety supervisor both drivers share: a wall-clock watchdog on the state stream and stamp checks.
+
+:class:`SafetySupervisor` is fed every joint state the driver receives (:meth:`~SafetySupervisor.state`)
+and polled by a wall-clock timer (:meth:`~SafetySupervisor.check`). It says when the driver must
+command zero torque and abort its goal:
+
+- **silence** (the watchdog): no state message at all for ``timeout`` of *wall* time, at two checks
+  in a row (after a stall of the driver's own process its first check runs before the queued states
+  are taken: that alone is not a silent stream). It runs in every clock mode, so a killed or frozen
+  backend is caught when sim time stops too. The timeout is ``state_timeout`` when the driver runs on
+  its timer (hardware, real time) and ``lockstep_state_timeout`` in lockstep (trigger ``state``),
+  where a backend legitimately waits for its slowest participant. The fault clears at the next state.
+- **malformed stamps**: a stamp going backwards (the previous state's stamp is later); a stamp
+  ahead of the driver's clock by more than ``max_stamp_lead`` (when the driver has a clock: not
+  before the first ``/clock`` on sim time); or a stamp that jumps forward: its offset from the wall
+  time it arrived at (``stamp - arrival``) exceeds the largest offset of the states accepted in the
+  last ``stamp_window`` of wall time by more than ``max_stamp_jump``. A state's offset can exceed
+  that only when its stamp advanced faster than wall time since the least-delayed recent state:
+  delays (a stalled process, a burst after a gap, a real-time backend catching up) only lower the
+  offset; a lockstep backend faster than real time raises it by at most one state period per state.
+  A malformed state is never used; the next well-formed one clears the fault (a backwards stamp
+  also starts a new time base: a restarted clock is accepted from its second state on).
+
+All times are integer nanoseconds. Pure module: no rclpy.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+NS = 1_000_000_000
+
+RANGES: dict[str, tuple[float, float]] = {
+    "state_timeout": (0.01, 1.0),
+    "lockstep_state_timeout": (0.1, 10.0),
+    "max_stamp_lead": (0.001, 10.0),
+    "max_stamp_jump": (0.001, 1.0),
+    "stamp_window": (0.01, 10.0),
+}
+"""Documented range (s) of each supervisor parameter, inclusive."""
+
+
+def check_range(name: str, value: Any, ranges: Mapping[str, tuple[float, float]] = RANGES) -> float:
+    """``value`` as a float when it is a finite number in ``ranges[name]``; ValueError saying why otherwise."""
+    lo, hi = ranges[name]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or not lo <= value <= hi:
+        raise ValueError(f"parameter '{name}' must be a number of seconds in [{lo:g}, {hi:g}], got {value!r}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class SafetyLimits:
+    """Thresholds of the supervisor (s), each within :data:`RANGES`.
+
+    Attributes
+    ----------
+    state_timeout : float
+        Wall time without any state before the watchdog trips (timer trigger).
+    lockstep_state_timeout : float
+        The same in lockstep (trigger ``state``).
+    max_stamp_lead : float
+        Largest lead of a stamp over the driver's clock.
+    max_stamp_jump : float
+        Largest advance of a stamp beyond the wall time elapsed (see the module docstring).
+    stamp_window : float
+        Wall time over which the stamps' offsets are compared.
+    """
+
+    state_timeout: float
+    lockstep_state_timeout: float
+    max_stamp_lead: float
+    max_stamp_jump: float
+    stamp_window: float
+
+    def __post_init__(self) -> None:
+        for name in RANGES:
+            check_range(name, getattr(self, name))
+
+    @classmethod
+    def from_params(cls, params: Mapping[str, Any]) -> SafetyLimits:
+        """From a driver's parameters (the keys of :data:`RANGES`)."""
+        return cls(**{name: check_range(name, params[name]) for name in RANGES})
+
+
+class SafetySupervisor:
+    """Watchdog and stamp checks of one joint-state stream; see the module docstring.
+
+    Parameters
+    ----------
+    limits : SafetyLimits
+        Thresholds.
+    lockstep : bool
+        Whether the driver runs in lockstep (its watchdog then uses ``lockstep_state_timeout``).
+    """
+
+    def __init__(self, limits: SafetyLimits, lockstep: bool) -> None:
+        self.lockstep = bool(lockstep)
+        self.limits = limits
+        self._arrived_ns: int | None = None        # wall time of the last state message
+        self._stamp_ns: int | None = None          # stamp of the last state message
+        self._over = 0                             # consecutive checks that found the stream silent
+        self._offsets: deque[tuple[int, int]] = deque()   # (arrival, stamp - arrival), decreasing offsets
+        self.silence: str | None = None
+        """The watchdog's current fault, or None."""
+        self.trips = 0
+        """Watchdog trips since creation."""
+        self.malformed = 0
+        """Malformed stamps since creation."""
+
+    @property
+    def limits(self) -> SafetyLimits:
+        """The thresholds (assignable at run time)."""
+        return self._limits
+
+    @limits.setter
+    def limits(self, limits: SafetyLimits) -> None:
+        self._limits = limits
+        self.timeout_ns = round((limits.lockstep_state_timeout if self.lockstep else limits.state_timeout) * NS)
+        self._lead_ns = round(limits.max_stamp_lead * NS)
+        self._jump_ns = round(limits.max_stamp_jump * NS)
+        self._window_ns = round(limits.stamp_window * NS)
+
+    @property
+    def timeout_name(self) -> str:
+        """The name of the parameter the watchdog applies."""
+        return "lockstep_state_timeout" if self.lockstep else "state_timeout"
+
+    def age_s(self, wall_ns: int) -> float:
+        """Wall seconds since the last state message (inf before the first)."""
+        return math.inf if self._arrived_ns is None else (int(wall_ns) - self._arrived_ns) / NS
+
+    def state(self, stamp_ns: int, wall_ns: int, clock_ns: int | None = None) -> str | None:
+        """Account for a state message; return why its stamp is malformed, or None.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            The state's ``header.stamp``.
+        wall_ns : int
+            Its arrival on a monotonic wall clock.
+        clock_ns : int, optional
+            The driver's clock (sim time or system time, comparable with the stamps), or None when
+            it has none yet.
+        """
+        stamp, wall = int(stamp_ns), int(wall_ns)
+        previous = self._stamp_ns
+        self._arrived_ns = wall
+        self._stamp_ns = stamp
+        self._over = 0
+        self.silence = None
+        problem: str | None = None
+        offset = stamp - wall
+        window = self._offsets
+        while window and window[0][0] < wall - self._window_ns:
+            window.popleft()
+        if previous is not None and stamp < previous:
+            problem = (f"joint state stamp went backwards: {stamp / NS:.6f} s after {previous / NS:.6f} s "
+                       "(a new time base is accepted from its next state)")
+            window.clear()
+        elif clock_ns is not None and stamp - int(clock_ns) > self._lead_ns:
+            problem = (f"joint state stamped {stamp / NS:.6f} s, {(stamp - int(clock_ns)) / NS:.6f} s ahead of the "
+                       f"driver's clock (max_stamp_lead {self._limits.max_stamp_lead:g} s)")
+        elif window and offset - window[0][1] > self._jump_ns:
+            problem = (f"joint state stamp {stamp / NS:.6f} s jumped {(offset - window[0][1]) / NS:.6f} s ahead of "
+                       f"the wall time elapsed (max_stamp_jump {self._limits.max_stamp_jump:g} s)")
+        if problem is not None:
+            self.malformed += 1
+            return problem
+        while window and window[-1][1] <= offset:
+            window.pop()
+        window.append((wall, offset))
+        return None
+
+    def check(self, wall_ns: int) -> str | None:
+        """The watchdog, called periodically on wall time: the silence fault, or None.
+
+        Silent means no state for the timeout at two checks in a row; before the first state the
+        stream is not watched (the driver is waiting for it, at zero torque).
+        """
+        if self._arrived_ns is None:
+            return None
+        age = int(wall_ns) - self._arrived_ns
+        if age <= self.timeout_ns:
+            self._over = 0
+            return None
+        self._over += 1
+        if self._over >= 2:
+            if self.silence is None:
+                self.trips += 1
+            self.silence = (f"joint states stale: no joint state for {age / NS:.3f} s of wall time "
+                            f"({self.timeout_name} {self.timeout_ns / NS:g} s)")
+        return self.silence

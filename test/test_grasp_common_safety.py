@@ -1,0 +1,118 @@
+"""grasp_common.safety alone: the watchdog and the stamp checks, on synthetic streams."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from grasp_common.config import node_parameters
+from grasp_common.safety import RANGES, SafetyLimits, SafetySupervisor, check_range
+
+MS = 1_000_000
+LIMITS = SafetyLimits(state_timeout=0.2, lockstep_state_timeout=1.5, max_stamp_lead=0.25, max_stamp_jump=0.02,
+                      stamp_window=1.0)
+
+
+def stream(sup: SafetySupervisor, stamps_walls: list[tuple[int, int]], clock: int | None = None) -> list[str | None]:
+    return [sup.state(s, w, clock) for s, w in stamps_walls]
+
+
+def test_both_drivers_files_have_valid_limits_in_range() -> None:
+    for file, node in (("manus_driver.yaml", "manus_driver"), ("dlr_hand_driver.yaml", "dlr_hand_driver")):
+        p = node_parameters(file, node)
+        limits = SafetyLimits.from_params(p)
+        assert limits.state_timeout == 0.2 and limits.lockstep_state_timeout == 1.5
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, -1.0, 0.0, 1e9, "0.1", True])
+def test_out_of_range_values_are_refused_with_the_range(value: object) -> None:
+    with pytest.raises(ValueError, match=r"state_timeout' must be a number of seconds in \[0.01, 1\]"):
+        check_range("state_timeout", value)
+    assert set(RANGES) == {"state_timeout", "lockstep_state_timeout", "max_stamp_lead", "max_stamp_jump",
+                           "stamp_window"}
+
+
+def test_watchdog_trips_after_two_checks_over_the_timeout_and_clears_on_a_state() -> None:
+    sup = SafetySupervisor(LIMITS, lockstep=False)
+    assert sup.check(10_000 * MS) is None                       # not watched before the first state
+    assert sup.state(0, 1000 * MS) is None
+    assert sup.check(1150 * MS) is None
+    assert sup.check(1210 * MS) is None                         # first check over: not yet
+    problem = sup.check(1250 * MS)
+    assert problem is not None and "no joint state for 0.250 s" in problem and "state_timeout 0.2" in problem
+    assert sup.silence == problem and sup.trips == 1
+    assert sup.check(1300 * MS) is not None and sup.trips == 1  # still the same trip
+    assert sup.state(2 * MS, 1301 * MS) is None and sup.silence is None
+    assert sup.check(1310 * MS) is None
+
+
+def test_a_stall_of_the_driver_alone_is_not_silence() -> None:
+    """After a stall the first check may run before the queued states: one check over is not a trip."""
+    sup = SafetySupervisor(LIMITS, lockstep=False)
+    sup.state(0, 0)
+    assert sup.check(500 * MS) is None                          # the process woke up after 0.5 s
+    sup.state(4 * MS, 501 * MS)                                 # the queued states are taken
+    assert sup.check(540 * MS) is None
+
+
+def test_lockstep_uses_its_own_longer_timeout() -> None:
+    sup = SafetySupervisor(LIMITS, lockstep=True)
+    sup.state(0, 0)
+    assert sup.check(1000 * MS) is None and sup.check(1400 * MS) is None
+    sup.check(1600 * MS)
+    problem = sup.check(1700 * MS)
+    assert problem is not None and "lockstep_state_timeout 1.5" in problem
+
+
+def test_a_healthy_250hz_stream_with_50ms_gaps_and_bursts_never_trips_nor_is_malformed() -> None:
+    sup = SafetySupervisor(LIMITS, lockstep=False)
+    wall, stamp, out = 0, 0, []
+    for k in range(5000):
+        stamp += 4 * MS
+        if k % 100 == 50:       # a 50 ms gap at the source, delivered late and then in a burst
+            wall += 50 * MS
+        wall += 4 * MS if k % 100 != 51 else 0
+        out.append(sup.state(stamp, wall + 1 * MS))
+        assert sup.check(wall + 2 * MS) is None
+    assert out == [None] * 5000
+
+
+def test_correlated_stall_of_source_and_driver_is_not_a_jump() -> None:
+    """Both processes stalled 40 ms: the state before the stall arrives late, the next on time."""
+    sup = SafetySupervisor(LIMITS, lockstep=False)
+    assert stream(sup, [(k * 2 * MS, k * 2 * MS + MS // 10) for k in range(50)]) == [None] * 50
+    assert sup.state(100 * MS, 140 * MS) is None          # delivered 40 ms late
+    assert sup.state(140 * MS, 140 * MS + MS // 10) is None  # the source resumes: +40 ms stamp, 0.1 ms later
+
+
+def test_future_stamp_is_malformed_never_accepted_and_the_stream_recovers() -> None:
+    sup = SafetySupervisor(LIMITS, lockstep=False)
+    stream(sup, [(k * 2 * MS, k * 2 * MS) for k in range(10)])
+    bad = sup.state(10_000 * MS, 20 * MS)                       # stamped 10 s ahead
+    assert bad is not None and "jumped" in bad and "max_stamp_jump 0.02" in bad
+    for k in range(4):                                          # five of them
+        assert sup.state(10_000 * MS + k * 2 * MS, (22 + 2 * k) * MS) is not None
+    back = sup.state(30 * MS, 30 * MS)                          # the genuine stream again: backwards once
+    assert back is not None and "went backwards" in back
+    assert sup.state(32 * MS, 32 * MS) is None                  # then accepted
+    assert sup.malformed == 6
+
+
+def test_lead_over_the_clock_is_malformed() -> None:
+    sup = SafetySupervisor(LIMITS, lockstep=True)
+    assert sup.state(1000 * MS, 0, clock_ns=900 * MS) is None
+    problem = sup.state(1300 * MS, 0, clock_ns=1000 * MS)
+    assert problem is not None and "ahead of the driver's clock" in problem
+
+
+def test_lockstep_faster_than_real_time_and_skipped_states() -> None:
+    sup = SafetySupervisor(LIMITS, lockstep=True)
+    # 2 ms of sim time per 0.5 ms of wall time: never a jump
+    assert stream(sup, [(k * 2 * MS, k * MS // 2) for k in range(2000)]) == [None] * 2000
+    # a lockstep jump of 30 ms of sim time in 0.5 ms of wall time is one
+    assert sup.state(2000 * 2 * MS + 30 * MS, 1000 * MS) is not None
+
+
+def test_repeated_stamps_are_not_backwards() -> None:
+    sup = SafetySupervisor(LIMITS, lockstep=True)
+    assert stream(sup, [(4 * MS, k * 50 * MS) for k in range(100)]) == [None] * 100    # a paused backend
