@@ -1,0 +1,100 @@
+"""Both drivers as their console scripts against the backend, and an observer of their topics.
+
+Used by the drivers' safety tests. Clock modes (``MODES``): ``lockstep`` (backend lockstep, drivers
+triggered by each state, on sim time), ``realtime`` (backend on the wall clock, drivers on timers
+and on the backend's ``/clock``), ``wall`` (drivers on wall-clock timers: the hardware setting).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+from grasp_common.ros import COMMAND_QOS, ThreadSafeActionClient
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from grasp_interfaces.action import Grasp, Reach
+
+MODES: dict[str, tuple[list[str], list[str]]] = {   # mode: (backend params, driver params)
+    "lockstep": (["clock_mode:=lockstep"], ["trigger:=state", "use_sim_time:=true"]),
+    "realtime": (["clock_mode:=realtime"], ["trigger:=timer", "use_sim_time:=true"]),
+    "wall": (["clock_mode:=realtime"], ["trigger:=timer", "use_sim_time:=false"]),
+}
+DRIVERS = {"arm": ("manus_driver_node", "/manus/joint_commands", "manus_driver"),
+           "hand": ("dlr_hand_driver_node", "/dlr_hand/joint_commands", "dlr_hand_driver")}
+
+
+def ros_args(params: list[str]) -> list[str]:
+    out = ["--ros-args"]
+    for p in params:
+        out += ["-p", p]
+    return out
+
+
+def start_backend(node_process: Any, mode: str) -> Any:
+    return node_process("sim_backend_node", *ros_args([*MODES[mode][0], "object.present:=false"]))
+
+
+def start_driver(node_process: Any, which: str, mode: str, extra: list[str] | None = None) -> Any:
+    return node_process(DRIVERS[which][0], *ros_args([*MODES[mode][1], *(extra or [])]))
+
+
+class Observer(Node):
+    """Action clients of both drivers; records their commands and /diagnostics with wall arrival times."""
+
+    def __init__(self, context: Any) -> None:
+        super().__init__("safety_observer", context=context)
+        self.lock = threading.Lock()
+        self.reach = ThreadSafeActionClient(self, Reach, "/manus_driver/reach")
+        self.grasp = ThreadSafeActionClient(self, Grasp, "/dlr_hand_driver/grasp")
+        self.commands: dict[str, list[tuple[float, list[str], list[float]]]] = {w: [] for w in DRIVERS}
+        self.diagnostics: dict[str, list[tuple[float, int, str]]] = {w: [] for w in DRIVERS}
+        for which, (_, topic, _) in DRIVERS.items():
+            self.create_subscription(JointState, topic, self._keep(which), COMMAND_QOS)
+        self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
+
+    def _keep(self, which: str) -> Any:
+        def cb(msg: JointState) -> None:
+            with self.lock:
+                self.commands[which].append((time.monotonic(), list(msg.name), list(msg.effort)))
+        return cb
+
+    def _on_diag(self, msg: DiagnosticArray) -> None:
+        now = time.monotonic()
+        with self.lock:
+            for s in msg.status:
+                for which, (_, _, name) in DRIVERS.items():
+                    if s.name.startswith(f"{name}:"):
+                        self.diagnostics[which].append((now, int.from_bytes(s.level, "little"), s.message))
+
+    def last_command(self, which: str) -> tuple[float, list[str], list[float]] | None:
+        with self.lock:
+            cmds = self.commands[which]
+            return cmds[-1] if cmds else None
+
+    def commands_since(self, which: str, t: float) -> list[tuple[float, list[str], list[float]]]:
+        with self.lock:
+            return [c for c in self.commands[which] if c[0] >= t]
+
+    def diagnostics_since(self, which: str, t: float) -> list[tuple[float, int, str]]:
+        with self.lock:
+            return [d for d in self.diagnostics[which] if d[0] >= t]
+
+
+def reach_goal(cmc: tuple[float, float, float], duration: float = 2.0, settle: float = 0.5) -> Reach.Goal:
+    goal = Reach.Goal()
+    goal.target.header.frame_id = "world"
+    goal.target.point.x, goal.target.point.y, goal.target.point.z = (float(c) for c in cmc)
+    goal.duration, goal.settle_time = float(duration), float(settle)
+    return goal
+
+
+def grasp_goal(names: list[str], positions: list[float], duration: float = 2.0) -> Grasp.Goal:
+    goal = Grasp.Goal()
+    goal.target.name = list(names)
+    goal.target.position = [float(v) for v in positions]
+    goal.duration = float(duration)
+    return goal

@@ -1,0 +1,203 @@
+"""Both drivers under faults, as their console scripts against the backend (separate processes, DDS on
+loopback): the backend killed mid-motion, states stamped in the future, and exits by signal.
+
+Each fault must give zero torque (and nothing else until recovery), the goal aborted with the
+reason, an ERROR on /diagnostics and diagnostics that go on while faulted; the drivers recover when
+fresh states return. On SIGINT / SIGTERM each driver's last command is a zero effort for every
+joint, with no FATAL or traceback in its log.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import random
+import signal
+import time
+from typing import Any
+
+import numpy as np
+import pytest
+from grasp_common.arm_model import load_arm
+from grasp_common.hand_model import JOINT_NAMES
+from grasp_common.ros import STATE_QOS, ns_to_stamp
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from support.driver_rig import DRIVERS, Observer, grasp_goal, reach_goal, start_backend, start_driver
+from support.waiting import wait_for, wait_future
+
+ARM = load_arm()
+START_CMC = tuple(ARM.ee_to_cmc(ARM.start_point))
+TARGET_CMC = tuple(ARM.ee_to_cmc([-0.1, -0.1]))      # the paper's reach
+ERROR = 2
+ABORTED = 6
+HAND_CLOSE = (["index_mcp", "index_pip", "index_dip", "middle_mcp"], [math.radians(v) for v in (50, 40, 40, 45)])
+
+
+def zero(cmd: tuple[float, list[str], list[float]] | None) -> bool:
+    return cmd is not None and bool(cmd[2]) and all(e == 0.0 for e in cmd[2])
+
+
+def up(obs: Observer, procs: list[Any], since: float = 0.0) -> None:
+    """Wait until both action servers answer and both drivers command (since ``since``, monotonic)."""
+    def out() -> str:
+        return "\n".join(p.output()[-1500:] for p in procs)
+    assert obs.reach.wait_for_server(timeout_sec=60.0), out()
+    assert obs.grasp.wait_for_server(timeout_sec=60.0), out()
+    for which in DRIVERS:
+        assert wait_for(lambda w=which: obs.commands_since(w, since), 60.0), out()
+
+
+def send_both(obs: Observer, reach_to: tuple[float, ...], hand_to: tuple[list[str], list[float]]) -> tuple[Any, Any]:
+    reach = wait_future(obs.reach.send_goal_async(reach_goal(reach_to)), 30.0)
+    grasp = wait_future(obs.grasp.send_goal_async(grasp_goal(*hand_to)), 30.0)
+    assert reach.accepted and grasp.accepted
+    return reach, grasp
+
+
+def moving(obs: Observer) -> bool:
+    """Both drivers command non-zero torques (a motion is under way)."""
+    return all(not zero(obs.last_command(w)) for w in DRIVERS)
+
+
+def assert_safe_after(obs: Observer, which: str, t_fault: float) -> float:
+    """Once the first all-zero command after ``t_fault`` came, every later one is zero; returns its time."""
+    assert wait_for(lambda: any(zero(c) for c in obs.commands_since(which, t_fault)), 30.0), which
+    cmds = obs.commands_since(which, t_fault)
+    first = next(i for i, c in enumerate(cmds) if zero(c))
+    names = cmds[first][1]
+    assert len(names) == len(cmds[first][2]) and len(names) in (2, 20)
+    assert all(zero(c) for c in cmds[first:]), f"{which}: a non-zero command after the zero torque"
+    return cmds[first][0]
+
+
+def assert_error(obs: Observer, which: str, t_fault: float, text: str) -> float:
+    """An ERROR naming ``text`` on /diagnostics since ``t_fault``; returns its arrival time."""
+    assert wait_for(lambda: any(lvl == ERROR and text in msg for _, lvl, msg in obs.diagnostics_since(which, t_fault)),
+                    30.0), (which, obs.diagnostics_since(which, t_fault))
+    return next(t for t, lvl, msg in obs.diagnostics_since(which, t_fault) if lvl == ERROR and text in msg)
+
+
+def assert_error_and_ongoing_diagnostics(obs: Observer, which: str, t_fault: float, text: str) -> None:
+    t_err = assert_error(obs, which, t_fault, text)
+    # diagnostics go on while faulted (a wall-clock timer: sim time has stopped)
+    assert wait_for(lambda: sum(1 for _, lvl, _ in obs.diagnostics_since(which, t_err) if lvl == ERROR) >= 4, 30.0)
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_backend_killed_mid_motion_zero_torque_abort_error_then_recovery(
+        mode: str, ros_context: Any, spin: Any, node_process: Any) -> None:
+    backend = start_backend(node_process, mode)
+    arm, hand = start_driver(node_process, "arm", mode), start_driver(node_process, "hand", mode)
+    obs = Observer(ros_context)
+    spin(obs)
+    up(obs, [backend, arm, hand])
+    reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE)
+    assert wait_for(lambda: moving(obs), 60.0)
+    t_kill = time.monotonic()
+    backend.proc.kill()
+    backend.stop()
+    results = [wait_future(h.get_result_async(), 60.0) for h in (reach, grasp)]
+    for res in results:
+        assert res.status == ABORTED and not res.result.success
+        assert "no joint state" in res.result.message and "wall time" in res.result.message, res.result.message
+    for which in DRIVERS:
+        assert_safe_after(obs, which, t_kill)
+        assert_error_and_ongoing_diagnostics(obs, which, t_kill, "no joint state")
+    assert arm.alive() and hand.alive()
+    # fresh states (a new backend, its clock restarted): both drivers recover and take goals again
+    start_backend(node_process, mode)
+    t_back = time.monotonic()
+    for which in DRIVERS:
+        assert wait_for(lambda w=which: any(lvl == 0 for _, lvl, _ in obs.diagnostics_since(w, t_back)), 60.0), \
+            obs.diagnostics_since(which, t_back)[-3:]
+    reach, grasp = send_both(obs, START_CMC, HAND_CLOSE)
+    for h in (reach, grasp):
+        res = wait_future(h.get_result_async(), 120.0)
+        assert res.status == 4, res.result.message
+
+
+class Forger(Node):
+    """Publishes states stamped 10 s in the future on both state topics (a glitching bridge)."""
+
+    def __init__(self, context: Any) -> None:
+        super().__init__("stamp_forger", context=context)
+        self.arm = self.create_publisher(JointState, "/manus/joint_states", STATE_QOS)
+        self.hand = self.create_publisher(JointState, "/dlr_hand/joint_states", STATE_QOS)
+
+    def forge(self, stamp_ns: int) -> None:
+        q = ARM.ik(ARM.cmc_to_ee(np.array(TARGET_CMC)))     # the reach's target, as if arrived
+        arm = JointState(name=["shoulder", "elbow"], position=[float(v) for v in q], velocity=[0.0, 0.0])
+        hand = JointState(name=list(JOINT_NAMES), position=[0.3] * 20, velocity=[0.0] * 20)
+        for msg, pub in ((arm, self.arm), (hand, self.hand)):
+            msg.header.stamp = ns_to_stamp(stamp_ns)
+            pub.publish(msg)
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "wall"])
+def test_states_stamped_in_the_future_stop_both_drivers_and_never_skip_ahead(
+        mode: str, ros_context: Any, spin: Any, node_process: Any) -> None:
+    backend = start_backend(node_process, mode)
+    arm, hand = start_driver(node_process, "arm", mode), start_driver(node_process, "hand", mode)
+    obs = Observer(ros_context)
+    forger = Forger(ros_context)
+    spin(obs, forger)
+    up(obs, [backend, arm, hand])
+    assert wait_for(lambda: forger.arm.get_subscription_count() > 0 and forger.hand.get_subscription_count() > 0, 30.0)
+    reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE)
+    assert wait_for(lambda: moving(obs), 60.0)
+    t_forge = time.monotonic()
+    future = (time.time_ns() if mode == "wall" else 0) + 10 * 1_000_000_000
+    for k in range(5):                                   # five of them, 10 s ahead (of sim or of wall time)
+        forger.forge(future + k * 2_000_000)
+    for h in (reach, grasp):
+        res = wait_future(h.get_result_async(), 60.0)
+        assert res.status == ABORTED, res.result.message
+        assert "ahead" in res.result.message or "jumped" in res.result.message, res.result.message
+    # the trajectories did not skip to their ends: the arm stopped short of the target, unsaturated
+    r = wait_future(reach.get_result_async(), 10.0).result
+    assert not r.saturated
+    assert r.final_position.y > TARGET_CMC[1] + 0.05, r.final_position
+    g = wait_future(grasp.get_result_async(), 10.0).result
+    i = JOINT_NAMES.index("index_mcp")
+    assert abs(g.final_error[i]) > math.radians(5.0)
+    for which in DRIVERS:
+        assert_error(obs, which, t_forge, "stamp")
+        assert any(zero(c) for c in obs.commands_since(which, t_forge)), which   # zero torque at the forged state
+    # the genuine states recover both drivers
+    t_rec = time.monotonic()
+    for which in DRIVERS:
+        assert wait_for(lambda w=which: any(lvl == 0 for _, lvl, _ in obs.diagnostics_since(w, t_rec)), 60.0)
+
+
+def test_zero_torque_is_the_last_command_on_every_exit(ros_context: Any, spin: Any, node_process: Any) -> None:
+    """Ten rounds of both drivers (20 signals), SIGINT or SIGTERM at a random moment of a motion."""
+    rng = random.Random(14)
+    backend = start_backend(node_process, "realtime")
+    obs = Observer(ros_context)
+    spin(obs)
+    targets = [TARGET_CMC, START_CMC]
+    hand_targets = [HAND_CLOSE, (HAND_CLOSE[0], [math.radians(10.0)] * 4)]
+    signals = 0
+    for round_ in range(10):
+        t_start = time.monotonic()
+        procs = {w: start_driver(node_process, w, "realtime") for w in DRIVERS}
+        up(obs, [backend, *procs.values()], since=t_start)
+        send_both(obs, targets[round_ % 2], hand_targets[round_ % 2])
+        time.sleep(rng.uniform(0.0, 1.5))   # the random phase: start-up of the motion to its middle
+        sig = (signal.SIGINT, signal.SIGTERM)[rng.randrange(2)]
+        t_sig = time.monotonic()
+        for p in procs.values():
+            os.killpg(p.proc.pid, sig)
+        for which, p in procs.items():
+            code = p.proc.wait(timeout=60)
+            signals += 1
+            log = p.output()
+            assert code == 0, f"{which} exit {code} after {sig.name}:\n{log[-2000:]}"
+            assert "FATAL" not in log and "Traceback" not in log, log[-3000:]
+            last = obs.last_command(which)
+            assert last is not None and last[0] >= t_start
+            assert zero(last), f"{which}: last command {last} after {sig.name}"
+            assert last[1] == (["shoulder", "elbow"] if which == "arm" else list(JOINT_NAMES))
+            p.stop()
+    assert signals == 20
