@@ -186,7 +186,6 @@ def test_zero_torque_is_the_last_command_on_every_exit(ros_context: Any, spin: A
         send_both(obs, targets[round_ % 2], hand_targets[round_ % 2])
         time.sleep(rng.uniform(0.0, 1.5))   # the random phase: start-up of the motion to its middle
         sig = (signal.SIGINT, signal.SIGTERM)[rng.randrange(2)]
-        t_sig = time.monotonic()
         for p in procs.values():
             os.killpg(p.proc.pid, sig)
         for which, p in procs.items():

@@ -34,7 +34,6 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from grasp_common.hand_model import load_hand
 from grasp_common.loop_timing import LoopTiming
-from grasp_common.safety import SafetyLimits, SafetySupervisor
 from grasp_common.ros import (
     STATE_QOS,
     STREAM_WRITER_QOS,
@@ -43,6 +42,7 @@ from grasp_common.ros import (
     ns_to_stamp,
     stamp_to_ns,
 )
+from grasp_common.safety import SafetyLimits, SafetySupervisor
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup

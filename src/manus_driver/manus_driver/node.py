@@ -32,7 +32,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point
 from grasp_common.arm_model import load_arm
 from grasp_common.loop_timing import LoopTiming
-from grasp_common.safety import SafetyLimits, SafetySupervisor
 from grasp_common.ros import (
     STATE_QOS,
     STREAM_WRITER_QOS,
@@ -42,6 +41,7 @@ from grasp_common.ros import (
     run_node,
     stamp_to_ns,
 )
+from grasp_common.safety import SafetyLimits, SafetySupervisor
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.clock import Clock, ClockType
