@@ -29,9 +29,13 @@ dlr_hand_driver:
     # after lockstep_resend_timeout (0.5 s; paused: every 0.05 s): 1.5 s of wall time. Range 0.1-10 s.
     lockstep_state_timeout: 1.5           # s of wall time
     watchdog_checks: 5                    # watchdog checks per timeout
-    # Stamps (malformed -> the safe stop; the state is never used): backwards; ahead of the driver's
-    # clock by more than max_stamp_lead; advancing faster than wall time by more than max_stamp_jump
-    # (10 control periods) against the least-delayed state of the last stamp_window.
+    # Stamps (malformed -> zero torque, abort, ERROR; the state is never used): going backwards; ahead
+    # of the system clock by more than max_stamp_lead (not on sim time: /clock and the states come on
+    # two topics, in an arbitrary order after a stall of the driver); or advancing faster than wall
+    # time, against the least-delayed state of the last stamp_window, by more than max_stamp_jump in
+    # lockstep (10 control periods: a healthy lockstep stream gains at most one state period per
+    # state) or max_stamp_lead on a timer (the end of a delay raises a stamp's offset by the delay:
+    # 55 ms was seen on a loaded machine; on a timer no stamp sets a trajectory's time).
     max_stamp_lead: 0.25                  # s (range 0.001-10)
     max_stamp_jump: 0.02                  # s (range 0.001-1)
     stamp_window: 1.0                     # s of wall time (range 0.01-10)

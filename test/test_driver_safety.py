@@ -34,7 +34,7 @@ ABORTED = 6
 HAND_CLOSE = (["index_mcp", "index_pip", "index_dip", "middle_mcp"], [math.radians(v) for v in (50, 40, 40, 45)])
 
 
-def zero(cmd: tuple[float, list[str], list[float]] | None) -> bool:
+def zero(cmd: tuple[float, list[str], list[float], int] | None) -> bool:
     return cmd is not None and bool(cmd[2]) and all(e == 0.0 for e in cmd[2])
 
 
@@ -55,9 +55,16 @@ def send_both(obs: Observer, reach_to: tuple[float, ...], hand_to: tuple[list[st
     return reach, grasp
 
 
-def moving(obs: Observer) -> bool:
-    """Both drivers command non-zero torques (a motion is under way)."""
-    return all(not zero(obs.last_command(w)) for w in DRIVERS)
+def moving(obs: Observer, since: float) -> bool:
+    """Both drivers commanded non-zero torques since ``since`` (a motion is under way)."""
+    return all(any(not zero(c) for c in obs.commands_since(w, since)) for w in DRIVERS)
+
+
+def drivers(node_process: Any, mode: str) -> tuple[Any, Any]:
+    """Both drivers; on a timer with the longest watchdog timeout of its range (1 s): at a load of
+    10 on the 2 shared cores the backend in real time stalled for 0.27 s."""
+    extra = [] if mode == "lockstep" else ["state_timeout:=1.0"]
+    return start_driver(node_process, "arm", mode, extra), start_driver(node_process, "hand", mode, extra)
 
 
 def assert_safe_after(obs: Observer, which: str, t_fault: float) -> float:
@@ -73,27 +80,28 @@ def assert_safe_after(obs: Observer, which: str, t_fault: float) -> float:
 
 def assert_error(obs: Observer, which: str, t_fault: float, text: str) -> float:
     """An ERROR naming ``text`` on /diagnostics since ``t_fault``; returns its arrival time."""
-    assert wait_for(lambda: any(lvl == ERROR and text in msg for _, lvl, msg in obs.diagnostics_since(which, t_fault)),
+    assert wait_for(lambda: any(d[1] == ERROR and text in d[2] for d in obs.diagnostics_since(which, t_fault)),
                     30.0), (which, obs.diagnostics_since(which, t_fault))
-    return next(t for t, lvl, msg in obs.diagnostics_since(which, t_fault) if lvl == ERROR and text in msg)
+    return next(d[0] for d in obs.diagnostics_since(which, t_fault) if d[1] == ERROR and text in d[2])
 
 
 def assert_error_and_ongoing_diagnostics(obs: Observer, which: str, t_fault: float, text: str) -> None:
     t_err = assert_error(obs, which, t_fault, text)
     # diagnostics go on while faulted (a wall-clock timer: sim time has stopped)
-    assert wait_for(lambda: sum(1 for _, lvl, _ in obs.diagnostics_since(which, t_err) if lvl == ERROR) >= 4, 30.0)
+    assert wait_for(lambda: sum(1 for d in obs.diagnostics_since(which, t_err) if d[1] == ERROR) >= 4, 30.0)
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_backend_killed_mid_motion_zero_torque_abort_error_then_recovery(
         mode: str, ros_context: Any, spin: Any, node_process: Any) -> None:
     backend = start_backend(node_process, mode)
-    arm, hand = start_driver(node_process, "arm", mode), start_driver(node_process, "hand", mode)
+    arm, hand = drivers(node_process, mode)
     obs = Observer(ros_context)
     spin(obs)
     up(obs, [backend, arm, hand])
+    t_goals = time.monotonic()
     reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE)
-    assert wait_for(lambda: moving(obs), 60.0)
+    assert wait_for(lambda: moving(obs, t_goals), 60.0)
     t_kill = time.monotonic()
     backend.proc.kill()
     backend.stop()
@@ -109,7 +117,7 @@ def test_backend_killed_mid_motion_zero_torque_abort_error_then_recovery(
     start_backend(node_process, mode)
     t_back = time.monotonic()
     for which in DRIVERS:
-        assert wait_for(lambda w=which: any(lvl == 0 for _, lvl, _ in obs.diagnostics_since(w, t_back)), 60.0), \
+        assert wait_for(lambda w=which: any(d[1] == 0 for d in obs.diagnostics_since(w, t_back)), 60.0), \
             obs.diagnostics_since(which, t_back)[-3:]
     reach, grasp = send_both(obs, START_CMC, HAND_CLOSE)
     for h in (reach, grasp):
@@ -138,14 +146,15 @@ class Forger(Node):
 def test_states_stamped_in_the_future_stop_both_drivers_and_never_skip_ahead(
         mode: str, ros_context: Any, spin: Any, node_process: Any) -> None:
     backend = start_backend(node_process, mode)
-    arm, hand = start_driver(node_process, "arm", mode), start_driver(node_process, "hand", mode)
+    arm, hand = drivers(node_process, mode)
     obs = Observer(ros_context)
     forger = Forger(ros_context)
     spin(obs, forger)
     up(obs, [backend, arm, hand])
     assert wait_for(lambda: forger.arm.get_subscription_count() > 0 and forger.hand.get_subscription_count() > 0, 30.0)
+    t_goals = time.monotonic()
     reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE)
-    assert wait_for(lambda: moving(obs), 60.0)
+    assert wait_for(lambda: moving(obs, t_goals), 60.0)
     t_forge = time.monotonic()
     future = (time.time_ns() if mode == "wall" else 0) + 10 * 1_000_000_000
     for k in range(5):                                   # five of them, 10 s ahead (of sim or of wall time)
@@ -167,7 +176,7 @@ def test_states_stamped_in_the_future_stop_both_drivers_and_never_skip_ahead(
     # the genuine states recover both drivers
     t_rec = time.monotonic()
     for which in DRIVERS:
-        assert wait_for(lambda w=which: any(lvl == 0 for _, lvl, _ in obs.diagnostics_since(w, t_rec)), 60.0)
+        assert wait_for(lambda w=which: any(d[1] == 0 for d in obs.diagnostics_since(w, t_rec)), 60.0)
 
 
 def test_zero_torque_is_the_last_command_on_every_exit(ros_context: Any, spin: Any, node_process: Any) -> None:
@@ -181,7 +190,7 @@ def test_zero_torque_is_the_last_command_on_every_exit(ros_context: Any, spin: A
     signals = 0
     for round_ in range(10):
         t_start = time.monotonic()
-        procs = {w: start_driver(node_process, w, "realtime") for w in DRIVERS}
+        procs = dict(zip(DRIVERS, drivers(node_process, "realtime"), strict=True))
         up(obs, [backend, *procs.values()], since=t_start)
         send_both(obs, targets[round_ % 2], hand_targets[round_ % 2])
         time.sleep(rng.uniform(0.0, 1.5))   # the random phase: start-up of the motion to its middle

@@ -89,13 +89,22 @@ def test_future_stamp_is_malformed_never_accepted_and_the_stream_recovers() -> N
     sup = SafetySupervisor(LIMITS, lockstep=False)
     stream(sup, [(k * 2 * MS, k * 2 * MS) for k in range(10)])
     bad = sup.state(10_000 * MS, 20 * MS)                       # stamped 10 s ahead
-    assert bad is not None and "jumped" in bad and "max_stamp_jump 0.02" in bad
+    assert bad is not None and "jumped" in bad and "max_stamp_lead 0.25" in bad      # on a timer
     for k in range(4):                                          # five of them
         assert sup.state(10_000 * MS + k * 2 * MS, (22 + 2 * k) * MS) is not None
     back = sup.state(30 * MS, 30 * MS)                          # the genuine stream again: backwards once
     assert back is not None and "went backwards" in back
     assert sup.state(32 * MS, 32 * MS) is None                  # then accepted
     assert sup.malformed == 6
+
+
+def test_on_a_timer_the_end_of_a_delay_is_not_a_jump_but_in_lockstep_it_would_be() -> None:
+    """Under load every state of the last second arrived >= 55 ms late; then one comes at once."""
+    for lockstep, expected in ((False, None), (True, "max_stamp_jump")):
+        sup = SafetySupervisor(LIMITS, lockstep=lockstep)
+        assert stream(sup, [(k * 2 * MS, k * 2 * MS + 55 * MS) for k in range(600)]) == [None] * 600
+        problem = sup.state(1200 * MS, 1200 * MS + MS // 10)
+        assert (problem is None) if expected is None else (expected in str(problem))
 
 
 def test_lead_over_the_clock_is_malformed() -> None:

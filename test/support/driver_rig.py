@@ -12,8 +12,9 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from grasp_common.ros import COMMAND_QOS, ThreadSafeActionClient
+from grasp_common.ros import ThreadSafeActionClient, stamp_to_ns
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from grasp_interfaces.action import Grasp, Reach
@@ -23,6 +24,8 @@ MODES: dict[str, tuple[list[str], list[str]]] = {   # mode: (backend params, dri
     "realtime": (["clock_mode:=realtime"], ["trigger:=timer", "use_sim_time:=true"]),
     "wall": (["clock_mode:=realtime"], ["trigger:=timer", "use_sim_time:=false"]),
 }
+RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+"""The observer's readers: 10 s of a 500 Hz stream, so that a lagging observer loses no command."""
 DRIVERS = {"arm": ("manus_driver_node", "/manus/joint_commands", "manus_driver"),
            "hand": ("dlr_hand_driver_node", "/dlr_hand/joint_commands", "dlr_hand_driver")}
 
@@ -43,43 +46,53 @@ def start_driver(node_process: Any, which: str, mode: str, extra: list[str] | No
 
 
 class Observer(Node):
-    """Action clients of both drivers; records their commands and /diagnostics with wall arrival times."""
+    """Action clients of both drivers; records their commands and /diagnostics.
+
+    Each record starts with its arrival time here (``time.monotonic()``) and ends with the time the
+    driver published it (``source_timestamp`` of the DDS sample, system clock ns): commands as
+    (arrival, names, efforts, published), diagnostics as (arrival, level, message, published).
+    """
 
     def __init__(self, context: Any) -> None:
         super().__init__("safety_observer", context=context)
         self.lock = threading.Lock()
         self.reach = ThreadSafeActionClient(self, Reach, "/manus_driver/reach")
         self.grasp = ThreadSafeActionClient(self, Grasp, "/dlr_hand_driver/grasp")
-        self.commands: dict[str, list[tuple[float, list[str], list[float]]]] = {w: [] for w in DRIVERS}
-        self.diagnostics: dict[str, list[tuple[float, int, str]]] = {w: [] for w in DRIVERS}
+        self.commands: dict[str, list[tuple[float, list[str], list[float], int]]] = {w: [] for w in DRIVERS}
+        self.last_stamp: dict[str, int] = dict.fromkeys(DRIVERS, 0)
+        """The stamp of each driver's latest command (that of the state it answered)."""
+        self.diagnostics: dict[str, list[tuple[float, int, str, int]]] = {w: [] for w in DRIVERS}
         for which, (_, topic, _) in DRIVERS.items():
-            self.create_subscription(JointState, topic, self._keep(which), COMMAND_QOS)
+            self.create_subscription(JointState, topic, self._keep(which), RECORD_QOS)
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
 
     def _keep(self, which: str) -> Any:
-        def cb(msg: JointState) -> None:
+        def cb(msg: JointState, info: Any) -> None:
             with self.lock:
-                self.commands[which].append((time.monotonic(), list(msg.name), list(msg.effort)))
+                self.commands[which].append((time.monotonic(), list(msg.name), list(msg.effort),
+                                             int(info["source_timestamp"])))
+                self.last_stamp[which] = stamp_to_ns(msg.header.stamp)
         return cb
 
-    def _on_diag(self, msg: DiagnosticArray) -> None:
+    def _on_diag(self, msg: DiagnosticArray, info: Any) -> None:
         now = time.monotonic()
         with self.lock:
             for s in msg.status:
                 for which, (_, _, name) in DRIVERS.items():
                     if s.name.startswith(f"{name}:"):
-                        self.diagnostics[which].append((now, int.from_bytes(s.level, "little"), s.message))
+                        self.diagnostics[which].append((now, int.from_bytes(s.level, "little"), s.message,
+                                                        int(info["source_timestamp"])))
 
-    def last_command(self, which: str) -> tuple[float, list[str], list[float]] | None:
+    def last_command(self, which: str) -> tuple[float, list[str], list[float], int] | None:
         with self.lock:
             cmds = self.commands[which]
             return cmds[-1] if cmds else None
 
-    def commands_since(self, which: str, t: float) -> list[tuple[float, list[str], list[float]]]:
+    def commands_since(self, which: str, t: float) -> list[tuple[float, list[str], list[float], int]]:
         with self.lock:
             return [c for c in self.commands[which] if c[0] >= t]
 
-    def diagnostics_since(self, which: str, t: float) -> list[tuple[float, int, str]]:
+    def diagnostics_since(self, which: str, t: float) -> list[tuple[float, int, str, int]]:
         with self.lock:
             return [d for d in self.diagnostics[which] if d[0] >= t]
 

@@ -108,6 +108,7 @@ class DlrHandDriverNode(Node):
             if not (math.isfinite(float(p[key])) and float(p[key]) > 0.0):
                 raise ValueError(f"parameter {key} must be > 0, got {p[key]!r}")
         self._closing = False
+        self._use_sim_time = bool(self.get_parameter("use_sim_time").value)   # read-only (refused at run time)
 
         self._lock = threading.RLock()
         self._latest: _Latest | None = None
@@ -169,7 +170,7 @@ class DlrHandDriverNode(Node):
     def _handle_state(self, msg: JointState) -> None:
         now = self._now_ns()
         stamp = stamp_to_ns(msg.header.stamp)
-        malformed = self.safety.state(stamp, time.monotonic_ns(), now if now > 0 else None)
+        malformed = self.safety.state(stamp, time.monotonic_ns(), None if self._sim_time() else now)
         try:
             q, qd = self._reader.read(msg.name, msg.position, msg.velocity)
         except StateError as exc:
@@ -230,7 +231,7 @@ class DlrHandDriverNode(Node):
                 self._stop(f"{problem} on {self._state_topic}", self._fresh.stamp_ns)
 
     def _sim_time(self) -> bool:
-        return bool(self.get_parameter("use_sim_time").value)
+        return self._use_sim_time
 
     def _stop(self, reason: str, stamp_ns: int) -> None:
         """Safe stop: zero torque, abort the active goal, report on /diagnostics."""
@@ -250,6 +251,13 @@ class DlrHandDriverNode(Node):
         self._cycles += 1
         if bool(np.any(cycle.saturated)):
             self._saturated_cycles += 1
+        mode = self.controller.mode
+        if mode != self._reported_mode:   # announced before the cycle's command
+            previous, self._reported_mode = self._reported_mode, mode
+            if previous == "faulted":
+                self.get_logger().info("joint state valid again: recovered, holding the measured position")
+            if mode == "faulted" or previous == "faulted":
+                self._diagnostics()
         cmd = self._command_msg  # reused: names set once
         cmd.header.stamp = ns_to_stamp(stamp_ns)
         cmd.effort = cycle.effort.tolist()
@@ -264,13 +272,6 @@ class DlrHandDriverNode(Node):
                 fb = Grasp.Feedback(elapsed=float(cycle.feedback.elapsed), joint_names=self._names,
                                     error=cycle.feedback.error.tolist())
                 entry.handle.publish_feedback(fb)
-        mode = self.controller.mode
-        if mode != self._reported_mode:
-            previous, self._reported_mode = self._reported_mode, mode
-            if previous == "faulted":
-                self.get_logger().info("joint state valid again: recovered, holding the measured position")
-            if mode == "faulted" or previous == "faulted":
-                self._diagnostics()
 
     def _deliver(self, outcome: Outcome) -> None:
         self._last_outcome = outcome
@@ -428,6 +429,7 @@ class DlrHandDriverNode(Node):
             cmd = JointState(name=list(self._names), effort=[0.0] * len(self._names))
             cmd.header.stamp = ns_to_stamp(self._fresh.stamp_ns if self._fresh.stamp_ns is not None else self._now_ns())
             self._cmd_pub.publish(cmd)
+            self._diagnostics()   # ERROR: the hand is no longer controlled
         self._cmd_pub.wait_for_all_acked(Duration(nanoseconds=round(float(self._p["shutdown_ack_timeout"]) * 1e9)))
 
     def destroy_node(self) -> None:

@@ -11,13 +11,19 @@ command zero torque and abort its goal:
   its timer (hardware, real time) and ``lockstep_state_timeout`` in lockstep (trigger ``state``),
   where a backend legitimately waits for its slowest participant. The fault clears at the next state.
 - **malformed stamps**: a stamp going backwards (the previous state's stamp is later); a stamp
-  ahead of the driver's clock by more than ``max_stamp_lead`` (when the driver has a clock: not
-  before the first ``/clock`` on sim time); or a stamp that jumps forward: its offset from the wall
-  time it arrived at (``stamp - arrival``) exceeds the largest offset of the states accepted in the
-  last ``stamp_window`` of wall time by more than ``max_stamp_jump``. A state's offset can exceed
-  that only when its stamp advanced faster than wall time since the least-delayed recent state:
-  delays (a stalled process, a burst after a gap, a real-time backend catching up) only lower the
-  offset; a lockstep backend faster than real time raises it by at most one state period per state.
+  ahead of the driver's clock by more than ``max_stamp_lead``, when the driver passes a clock (the
+  system clock: not with sim time, whose ``/clock`` comes on another topic than the states, in an
+  order that after a stall of the driver is arbitrary: states 0.6 s ahead of it were seen); or a
+  stamp that jumps forward: its offset from the wall time it arrived at (``stamp - arrival``)
+  exceeds the largest offset of the states accepted in the last ``stamp_window`` of wall time by
+  more than ``max_stamp_jump`` in lockstep, ``max_stamp_lead`` on a timer. A state's offset exceeds
+  that only when its stamp advanced faster than wall time since the least-delayed recent state. In
+  lockstep, where sim time advances one state period per state, a healthy stream gains at most one
+  state period per state (10 x less than ``max_stamp_jump``), whatever the speed of the run; on a
+  timer (a bridge or a real-time backend) delays and bursts only lower the offset, but the end of
+  a delay raises it by as much (the least-delayed state of the last second may still be 50 ms
+  late on a loaded machine): hence the larger bound there. (On a timer a stamp never sets a
+  trajectory's time; in lockstep it does.)
   A malformed state is never used; the next well-formed one clears the fault (a backwards stamp
   also starts a new time base: a restarted clock is accepted from its second state on).
 
@@ -64,9 +70,10 @@ class SafetyLimits:
     lockstep_state_timeout : float
         The same in lockstep (trigger ``state``).
     max_stamp_lead : float
-        Largest lead of a stamp over the driver's clock.
+        Largest lead of a stamp over the driver's system clock, and on a timer the largest advance
+        of a stamp beyond the wall time elapsed (see the module docstring).
     max_stamp_jump : float
-        Largest advance of a stamp beyond the wall time elapsed (see the module docstring).
+        In lockstep, the largest advance of a stamp beyond the wall time elapsed.
     stamp_window : float
         Wall time over which the stamps' offsets are compared.
     """
@@ -144,8 +151,7 @@ class SafetySupervisor:
         wall_ns : int
             Its arrival on a monotonic wall clock.
         clock_ns : int, optional
-            The driver's clock (sim time or system time, comparable with the stamps), or None when
-            it has none yet.
+            The driver's system clock, comparable with the stamps; None on sim time (no lead check).
         """
         stamp, wall = int(stamp_ns), int(wall_ns)
         previous = self._stamp_ns
@@ -165,9 +171,11 @@ class SafetySupervisor:
         elif clock_ns is not None and stamp - int(clock_ns) > self._lead_ns:
             problem = (f"joint state stamped {stamp / NS:.6f} s, {(stamp - int(clock_ns)) / NS:.6f} s ahead of the "
                        f"driver's clock (max_stamp_lead {self._limits.max_stamp_lead:g} s)")
-        elif window and offset - window[0][1] > self._jump_ns:
+        elif window and offset - window[0][1] > (self._jump_ns if self.lockstep else self._lead_ns):
+            bound = (f"max_stamp_jump {self._limits.max_stamp_jump:g} s" if self.lockstep
+                     else f"max_stamp_lead {self._limits.max_stamp_lead:g} s")
             problem = (f"joint state stamp {stamp / NS:.6f} s jumped {(offset - window[0][1]) / NS:.6f} s ahead of "
-                       f"the wall time elapsed (max_stamp_jump {self._limits.max_stamp_jump:g} s)")
+                       f"the wall time elapsed ({bound})")
         if problem is not None:
             self.malformed += 1
             return problem

@@ -50,7 +50,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from grasp_interfaces.action import Reach
-from manus_driver.reach import Cycle, Outcome, ReachController, ReachSettings
+from manus_driver.reach import Cycle, Outcome, ReachController, ReachSettings, state_problem
 
 PARAMS_FILE = "manus_driver.yaml"
 NODE_NAME = "manus_driver"
@@ -87,6 +87,7 @@ class ManusDriverNode(Node):
         self.safety = SafetySupervisor(SafetyLimits.from_params(p), lockstep=self.trigger == "state")
         self._shutdown_ack = float(p["shutdown_ack_timeout"])
         self._closing = False
+        self._sim_time = bool(self.get_parameter("use_sim_time").value)   # read-only (refused at run time)
         self._feedback_period_ns = round(1e9 / p["feedback_rate"]) if p["feedback_rate"] > 0 else 0
         self._names = list(self.arm.joint_names)
         self._lock = threading.RLock()
@@ -162,14 +163,16 @@ class ManusDriverNode(Node):
         if len(msg.position) != n or len(msg.velocity) != n:
             return (f"joint state needs a position and a velocity per name: {n} names, {len(msg.position)} "
                     f"positions, {len(msg.velocity)} velocities")
-        self._q = np.array([msg.position[i] for i in idx])
-        self._qd = np.array([msg.velocity[i] for i in idx])
-        return None
+        q = np.array([msg.position[i] for i in idx])
+        qd = np.array([msg.velocity[i] for i in idx])
+        problem = state_problem(q, qd)
+        if problem is None:
+            self._q, self._qd = q, qd
+        return problem
 
     def _clock_for_stamps(self) -> int | None:
-        """The node clock for the stamp lead check; None on sim time before the first /clock."""
-        now = self._now_ns()
-        return now if now > 0 else None
+        """The system clock for the stamp lead check; None on sim time (see grasp_common.safety)."""
+        return None if self._sim_time else self._now_ns()
 
     def _on_state(self, msg: JointState) -> None:
         stamp = stamp_to_ns(msg.header.stamp)
@@ -177,6 +180,9 @@ class ManusDriverNode(Node):
             if self._closing:
                 return
             malformed = self.safety.state(stamp, time.monotonic_ns(), self._clock_for_stamps())
+            repeated = malformed is None and stamp != 0 and stamp == self._state_stamp_ns
+            if not repeated:    # a bad content is reported before a bad stamp, as in the hand driver
+                malformed = self._parse(msg) or malformed
             if malformed is not None:   # never used: zero torque, the goal aborted, at once
                 self._state_problem = malformed
                 self._fresh_ns = self._now_ns()
@@ -186,12 +192,11 @@ class ManusDriverNode(Node):
                 self._warn_fault(malformed)
                 self._publish(cycle, stamp, self._now_ns())
                 return
-            repeated = stamp != 0 and stamp == self._state_stamp_ns
             if not repeated:
                 self._fresh_ns = self._now_ns()
                 self._stale_checks = 0
                 self._state_stamp_ns = stamp
-                self._state_problem = self._parse(msg)
+                self._state_problem = None
             if self.trigger != "state":
                 return
             if repeated and self._answered_ns == stamp and self._last_command is not None:
@@ -273,15 +278,15 @@ class ManusDriverNode(Node):
 
     # ------------------------------------------------------------------ output
     def _publish(self, cycle: Cycle, stamp_ns: int, now: int) -> None:
+        if self._fault_reported and self.controller.fault is None:   # announced before the first new command
+            self._fault_reported = False
+            self.get_logger().info("fault cleared: valid joint states again, holding the arm where it is")
+            self._publish_diagnostics()
         cmd = self._command_msg          # reused: building a JointState costs more than the control law
         cmd.header.stamp = ns_to_stamp(stamp_ns)
         cmd.effort = [float(cycle.tau[0]), float(cycle.tau[1])]
         self._cmd_pub.publish(cmd)
         self._last_command = cmd
-        if self._fault_reported and self.controller.fault is None:
-            self._fault_reported = False
-            self.get_logger().info("fault cleared: valid joint states again, holding the arm where it is")
-            self._publish_diagnostics()
         if bool(cycle.saturated.any()):
             self.get_logger().warn(f"torque saturated on {[n for n, s in zip(self._names, cycle.saturated, strict=True) if s]} "
                                    f"(limits {list(self.settings.torque_limits)} N m)", throttle_duration_sec=1.0)
@@ -398,6 +403,7 @@ class ManusDriverNode(Node):
             cmd.header.stamp = ns_to_stamp(self._state_stamp_ns if self._state_stamp_ns is not None else self._now_ns())
             self._cmd_pub.publish(cmd)
             self._last_command = cmd
+        self._publish_diagnostics()   # ERROR: the arm is no longer controlled
         self._cmd_pub.wait_for_all_acked(Duration(nanoseconds=round(self._shutdown_ack * 1e9)))
 
 
