@@ -24,7 +24,7 @@ dlr_hand_driver:
     # the next valid state recovers. Reaction time between the timeout and timeout x (1 + 2 /
     # watchdog_checks): 0.2-0.28 s. Why 0.2 s: a bridge at >= 250 Hz with gaps up to 50 ms must never
     # trip it, and on a loaded 2-core machine the driver's own process stalls too (a healthy 260-410 Hz
-    # bridge tripped 0.1 s); 0.2 s is 4x the largest tolerated gap. Range 0.01-1 s.
+    # bridge tripped 0.1 s); 0.2 s is 4x the largest tolerated gap. Range 0.01-2 s.
     # Lockstep (trigger state): the backend waits for its slowest participant and re-sends its states
     # after lockstep_resend_timeout (0.5 s; paused: every 0.05 s): 1.5 s of wall time. Range 0.1-10 s.
     lockstep_state_timeout: 1.5           # s of wall time

@@ -26,7 +26,7 @@ manus_driver:
     # gaps up to 50 ms must never trip it, and on a loaded 2-core machine the driver's own process
     # also stalls (a healthy 260-410 Hz bridge tripped 0.1 s): 0.2 s is 4x the largest tolerated gap
     # and 50 periods at 250 Hz, yet short against the arm's motion (at the reach's peak 0.19 m/s, the
-    # arm moves 38 mm in 0.2 s). Range 0.01-1 s. The same timeout on the node clock (sim time when
+    # arm moves 38 mm in 0.2 s). Range 0.01-2 s. The same timeout on the node clock (sim time when
     # use_sim_time) also catches a stream whose stamps stop advancing (a frozen bridge).
     state_timeout: 0.2                  # s (timer trigger: hardware, --realtime)
     # Lockstep (trigger: state): the backend waits for its slowest participant and re-sends the

@@ -61,7 +61,7 @@ def moving(obs: Observer, since: float) -> bool:
 
 
 def drivers(node_process: Any, mode: str) -> tuple[Any, Any]:
-    """Both drivers; on a timer with the longest watchdog timeout of its range (1 s): at a load of
+    """Both drivers; on a timer with the a watchdog timeout of 1 s: at a load of
     10 on the 2 shared cores the backend in real time stalled for 0.27 s."""
     extra = [] if mode == "lockstep" else ["state_timeout:=1.0"]
     return start_driver(node_process, "arm", mode, extra), start_driver(node_process, "hand", mode, extra)

@@ -26,7 +26,7 @@ def test_both_drivers_files_have_valid_limits_in_range() -> None:
 
 @pytest.mark.parametrize("value", [math.nan, math.inf, -1.0, 0.0, 1e9, "0.1", True])
 def test_out_of_range_values_are_refused_with_the_range(value: object) -> None:
-    with pytest.raises(ValueError, match=r"state_timeout' must be a number of seconds in \[0.01, 1\]"):
+    with pytest.raises(ValueError, match=r"state_timeout' must be a number of seconds in \[0.01, 2\]"):
         check_range("state_timeout", value)
     assert set(RANGES) == {"state_timeout", "lockstep_state_timeout", "max_stamp_lead", "max_stamp_jump",
                            "stamp_window"}

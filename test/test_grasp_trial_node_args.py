@@ -48,7 +48,7 @@ def test_valid_arguments_pass_and_are_handed_on_unchanged(defaults: dict[str, di
 @pytest.mark.parametrize(("ros", "message"), [
     (["-p", "kp:=abc"], "parameter 'kp' of manus_driver must be a double like its default 800.0, got 'abc' (string)"),
     (["-p", "manus_driver:state_timeout:=1"], "parameter 'state_timeout' of manus_driver must be a double like its "
-                                              "default 0.1, got 1 (integer) (write 1.0)"),
+                                              "default 0.2, got 1 (integer) (write 1.0)"),
     (["-p", "trigger:=[1, 2]"], "parameter 'trigger' of dlr_hand_driver must be a string"),
     (["-p", "state_timout:=0.3"], "parameter 'state_timout' is not a parameter of any node of this trial"),
     (["-p", "grasp_planner:state_timeout:=0.3"], "parameter 'state_timeout' is not a parameter of node 'grasp_planner'"),

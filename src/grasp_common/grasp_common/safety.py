@@ -41,7 +41,7 @@ from typing import Any
 NS = 1_000_000_000
 
 RANGES: dict[str, tuple[float, float]] = {
-    "state_timeout": (0.01, 1.0),
+    "state_timeout": (0.01, 2.0),
     "lockstep_state_timeout": (0.1, 10.0),
     "max_stamp_lead": (0.001, 10.0),
     "max_stamp_jump": (0.001, 1.0),
