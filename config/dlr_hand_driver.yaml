@@ -65,6 +65,15 @@ dlr_hand_driver:
     fixed_tolerance: 0.001745             # rad (0.1 deg): named thumb targets must match its fixed posture
     limit_tolerance: 1.0e-6               # rad: targets this far past a limit still count as inside
 
+    # Tracking supervision, as ros2_control's joint_trajectory_controller: during a goal's motion, an
+    # actuated joint the goal moves that runs more than path_tolerance AHEAD of its trajectory (or back
+    # past its start), or saturates ahead of it for longer than max_saturation_time, aborts the goal; so
+    # does missing goal_tolerance settle_timeout after the trajectory's end. A lag of any size is no
+    # fault: the hand stops on the object by design (contact stop, below). Safe state: the hand holds
+    # the measured position, ERROR on /diagnostics until the next goal begins.
+    path_tolerance: 0.175                 # rad (10 deg)
+    max_saturation_time: 0.25             # s
+
     # Contact (stall) detection, per finger: every joint slower than velocity while an actuated joint is
     # more than error short of both the desired angle and the target, for time seconds.
     stall:

@@ -47,7 +47,15 @@ manus_driver:
     shutdown_ack_timeout: 0.5           # s: on exit, wait this long at most for the zero-torque command to be acknowledged
     default_duration: 2.0               # s, used when a goal's duration is 0
     default_settle: 1.0                 # s, used when a goal's settle_time is negative
-    success_tolerance: 0.001            # m, largest final CMC error of a successful reach
+    success_tolerance: 0.001            # m, largest final CMC error of a successful reach (the goal tolerance)
+    # Tracking supervision, as ros2_control's joint_trajectory_controller: while a goal runs, a CMC
+    # tracking error over path_tolerance, or torque saturated without a break for longer than
+    # max_saturation_time, aborts the goal; so does a final error over success_tolerance. Safe state:
+    # the arm holds where it is (PD on the measured position: it damps the motion), ERROR on
+    # /diagnostics until the next goal is accepted. The paper's reach tracks within 1.8 mm and never
+    # saturates; 50 mm leaves room for a loop delayed by a loaded machine in real time.
+    path_tolerance: 0.05                # m
+    max_saturation_time: 0.25           # s
     cancel_stop_time: 0.3               # s, smooth stop on the line after a cancel
     feedback_rate: 50.0                 # Hz of action feedback (0 = every control cycle)
     diagnostics_rate: 2.0               # Hz

@@ -350,8 +350,11 @@ def test_a_second_goal_keeps_unchanged_joints_steady(hand: HandStructure, params
 
 
 def test_a_repeated_state_is_no_evidence_of_contact(hand: HandStructure, params: dict) -> None:
-    """Timer mode: the loop runs on while the state stream hiccups (same stamp); no false contact."""
-    ctrl = build_controller(hand, params)
+    """Timer mode: the loop runs on while the state stream hiccups (same stamp); no false contact.
+
+    (The 0.3 s of stale measurements drive the plant far off its trajectory: tracking supervision,
+    tested in test_driver_tracking.py, is widened here to isolate the contact detection.)"""
+    ctrl = build_controller(hand, {**params, "path_tolerance": math.pi, "max_saturation_time": 10.0})
     plant = Plant(hand, open_posture(hand))
     t, _ = run(ctrl, plant, 0, 2)
     names, pos = case_a_request()

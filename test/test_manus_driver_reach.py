@@ -217,7 +217,7 @@ def test_cancel_before_start_and_while_settling():
 
 
 def test_tolerance_miss_is_an_abort_with_the_numbers():
-    ctl = ReachController(ARM, settings(kp=20.0, kd=5.0))
+    ctl = ReachController(ARM, settings(kp=20.0, kd=5.0, path_tolerance=0.5))   # only the goal tolerance
     plant = Plant(ARM.ik(ARM.start_point))
     run(ctl, plant, 0, 1)
     ctl.submit(PAPER_TARGET_CMC, 1.0, 0.0)
@@ -228,7 +228,7 @@ def test_tolerance_miss_is_an_abort_with_the_numbers():
 
 
 def test_saturation_is_reported():
-    ctl = ReachController(ARM, settings(torque_limits=(0.5, 0.5)))
+    ctl = ReachController(ARM, settings(torque_limits=(0.5, 0.5), max_saturation_time=10.0, path_tolerance=0.5))
     plant = Plant(ARM.ik(ARM.start_point))
     run(ctl, plant, 0, 1)
     ctl.submit(PAPER_TARGET_CMC, 0.5, 0.5)

@@ -58,18 +58,27 @@ class ControllerParams:
         Time allowed after the trajectory's end to arrive (s).
     stall : StallParams
         Contact detection thresholds.
+    path_tolerance : float
+        Largest lead of an actuated joint over its trajectory while a goal's motion runs (rad), > 0
+        (see :meth:`GraspController._tracking`: a lag is an object in the way, no tracking fault).
+    max_saturation_time : float
+        Longest uninterrupted torque saturation of such a finger's joint during the motion (s), > 0.
     """
 
     goal_tolerance: float
     settle_velocity: float
     settle_timeout: float
     stall: StallParams
+    path_tolerance: float = 0.175
+    max_saturation_time: float = 0.25
 
     def __post_init__(self) -> None:
-        for name in ("goal_tolerance", "settle_velocity", "settle_timeout"):
+        for name in ("goal_tolerance", "settle_velocity", "settle_timeout", "path_tolerance", "max_saturation_time"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {v}")
+        if not (self.path_tolerance > 0.0 and self.max_saturation_time > 0.0):
+            raise ValueError("path_tolerance and max_saturation_time must be > 0")
 
 
 @dataclass(frozen=True)
@@ -137,6 +146,8 @@ class _Active:
     motion: JointMotion | None = None
     cancel: bool = False
     stall: StallDetector | None = field(default=None, repr=False)
+    saturated_since_ns: int | None = None
+    q0: FloatArray | None = None
 
 
 class GraspController:
@@ -170,6 +181,9 @@ class GraspController:
         self._last_q: FloatArray | None = None
         self._last_t: int | None = None
         self._zero = np.zeros(structure.size)
+        self.tracking_fault: str | None = None
+        """Why the last goal was aborted by tracking supervision (path or goal tolerance,
+        saturation), until the next goal begins; None otherwise."""
 
     # ------------------------------------------------------------------ queries
     @property
@@ -238,6 +252,7 @@ class GraspController:
         pts = None if points is None else [(float(t), np.asarray(p, dtype=float)) for t, p in points]
         self._active = _Active(token=token, goal=goal, start_ns=int(start_ns), points=pts,
                                stall=StallDetector(self._fingers, self.params.stall))
+        self.tracking_fault = None
 
     def cancel(self, token: Any) -> bool:
         """Ask to cancel the goal ``token``: at the next cycle the hand holds where it is.
@@ -326,6 +341,7 @@ class GraspController:
                 q0 = np.where(changes, self.structure.couple(q), self._target)
                 pts = a.points if a.points is not None else [(a.goal.duration, a.goal.target)]
                 a.motion = JointMotion(q0, pts, law="cubic")
+                a.q0 = q0
             if a.motion is not None and outcome is None:
                 assert a.t0_ns is not None and a.stall is not None
                 elapsed = (t_ns - a.t0_ns) / NS
@@ -336,9 +352,47 @@ class GraspController:
                 if outcome is not None:
                     desired, qd_des = self._target, self._zero
         tau, sat = pd_torque(self.gains, desired, qd_des, q, qd)
+        if a is not None and outcome is None and a.motion is not None:
+            message = self._tracking(a, desired, q, sat, t_ns)
+            if message:   # abort; the safe state: hold the measured position
+                self.tracking_fault = message
+                outcome = self._finish("aborted", False, message, q, t_ns, hold=self.structure.couple(q))
+                desired, qd_des = self._target, self._zero
+                tau, sat = pd_torque(self.gains, desired, qd_des, q, qd)
         return Cycle(tau, desired.copy(), sat, outcome=outcome, feedback=feedback)
 
     # ------------------------------------------------------------------ internals
+    def _tracking(self, a: _Active, desired: FloatArray, q: FloatArray, sat: BoolArray, t_ns: int) -> str:
+        """Tracking supervision of the running motion: why to abort it now, or ''.
+
+        The hand may lag its trajectory: an object in the way holds a finger back, by any amount (the
+        contact stop). It must not lead it: an actuated joint the goal moves, further than
+        ``path_tolerance`` past its desired angle in the direction of its motion or back past its
+        start, is a fault; so is saturation ahead of the trajectory longer than ``max_saturation_time``.
+        """
+        assert a.q0 is not None
+        p = self.params
+        act = self._act
+        direction = np.sign(a.goal.target[act] - a.q0[act])
+        dev = q[act] - desired[act]
+        lead = direction * dev    # 0 on joints this goal does not move (a finger held on the object)
+        back = np.where(direction != 0.0, -direction * (q[act] - a.q0[act]), 0.0)
+        off = np.maximum(lead, back)
+        worst = int(np.argmax(off))
+        if off[worst] > p.path_tolerance:
+            name = self.structure.joint_names[act[worst]]
+            return (f"path tolerance exceeded: {name} {math.degrees(off[worst]):.1f} deg ahead of its trajectory "
+                    f"or back past its start > path_tolerance {math.degrees(p.path_tolerance):.1f} deg; holding the "
+                    "measured position")
+        if not bool(np.any(sat[act] & (lead > 0.0))):
+            a.saturated_since_ns = None
+        elif a.saturated_since_ns is None:
+            a.saturated_since_ns = t_ns
+        elif t_ns - a.saturated_since_ns > round(p.max_saturation_time * NS):
+            return (f"torque saturated ahead of the trajectory for {(t_ns - a.saturated_since_ns) / NS:.3f} s > "
+                    f"max_saturation_time {p.max_saturation_time:g} s; holding the measured position")
+        return ""
+
     def _check_done(self, a: _Active, q: FloatArray, qd: FloatArray, t_ns: int, elapsed: float) -> Outcome | None:
         assert a.motion is not None and a.stall is not None
         if elapsed < a.motion.duration:
@@ -359,6 +413,7 @@ class GraspController:
                     for i in self._fingers[f][1] if err[i] > p.goal_tolerance or abs(qd[i]) > p.settle_velocity]
             msg = (f"not within {math.degrees(p.goal_tolerance):.2f} deg of the target "
                    f"{p.settle_timeout:.3g} s after the trajectory's end: " + ", ".join(late))
+            self.tracking_fault = f"goal tolerance: {msg}"
             return self._finish("aborted", False, msg, q, t_ns)
         return None
 

@@ -275,6 +275,8 @@ class DlrHandDriverNode(Node):
 
     def _deliver(self, outcome: Outcome) -> None:
         self._last_outcome = outcome
+        if self.controller.tracking_fault is not None and not outcome.success:
+            self._diagnostics()   # the ERROR at once
         entry = self._goals.pop(outcome.token, None)
         if entry is not None:
             self._log_outcome("grasp goal", outcome)
@@ -390,6 +392,9 @@ class DlrHandDriverNode(Node):
         if mode == "faulted":
             st.level = DiagnosticStatus.ERROR
             st.message = f"safe stop (zero torque): {self.controller.fault}"
+        elif self.controller.tracking_fault is not None:   # until the next goal begins
+            st.level = DiagnosticStatus.ERROR
+            st.message = f"goal aborted by tracking supervision: {self.controller.tracking_fault}"
         elif mode == "waiting":
             st.level = DiagnosticStatus.WARN
             st.message = f"waiting for joint states on {self._state_topic}"

@@ -66,7 +66,9 @@ def build_controller_params(params: Mapping[str, Any]) -> ControllerParams:
                         release_error=_positive(params, "stall.release_error", allow_zero=True))
     return ControllerParams(goal_tolerance=_positive(params, "goal_tolerance", allow_zero=True),
                             settle_velocity=_positive(params, "settle_velocity", allow_zero=True),
-                            settle_timeout=_positive(params, "settle_timeout", allow_zero=True), stall=stall)
+                            settle_timeout=_positive(params, "settle_timeout", allow_zero=True), stall=stall,
+                            path_tolerance=_positive(params, "path_tolerance"),
+                            max_saturation_time=_positive(params, "max_saturation_time"))
 
 
 def build_controller(structure: HandStructure, params: Mapping[str, Any]) -> GraspController:

@@ -80,6 +80,7 @@ class ManusDriverNode(Node):
             default_duration=float(p["default_duration"]), default_settle=float(p["default_settle"]),
             success_tolerance=float(p["success_tolerance"]), stop_time=float(p["cancel_stop_time"]),
             law=str(p["time_law"]),  # type: ignore[arg-type]
+            path_tolerance=float(p["path_tolerance"]), max_saturation_time=float(p["max_saturation_time"]),
         )
         self.controller = ReachController(self.arm, self.settings)
         self.world_frame = str(p["world_frame"])
@@ -337,6 +338,8 @@ class ManusDriverNode(Node):
     def _conclude(self, handle: ServerGoalHandle, outcome: Outcome) -> None:
         """A goal's outcome from the control cycle: its result, and its execute callback."""
         self.get_logger().info(f"reach goal {outcome.status}: {outcome.message}")
+        if self.controller.tracking_fault is not None:
+            self._publish_diagnostics()   # the ERROR at once
         self._deferred.conclude(handle, outcome.status, Reach.Result(
             success=outcome.success, message=outcome.message, final_error=outcome.final_error,
             max_error=outcome.max_error, start_position=_point(outcome.start_position),
@@ -359,6 +362,9 @@ class ManusDriverNode(Node):
             if fault is not None:
                 status.level = DiagnosticStatus.ERROR
                 status.message = f"zero torque: {fault}"
+            elif ctl.tracking_fault is not None:   # until the next goal is accepted
+                status.level = DiagnosticStatus.ERROR
+                status.message = f"goal aborted by tracking supervision: {ctl.tracking_fault}"
             elif saturated:
                 status.level = DiagnosticStatus.WARN
                 status.message = f"torque saturated in {saturated} cycles"

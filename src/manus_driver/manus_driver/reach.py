@@ -58,6 +58,10 @@ class ReachSettings:
         Length of the smooth stop after a cancel (s), >= 0.
     law : {"quintic", "cubic"}
         Time law of the straight line.
+    path_tolerance : float
+        Largest CMC tracking error while a goal runs (m), > 0; more aborts the goal.
+    max_saturation_time : float
+        Longest uninterrupted torque saturation while a goal runs (s), > 0; longer aborts it.
     """
 
     kp: float
@@ -68,13 +72,16 @@ class ReachSettings:
     success_tolerance: float = 0.001
     stop_time: float = 0.3
     law: Law = "quintic"
+    path_tolerance: float = 0.05
+    max_saturation_time: float = 0.25
 
     def __post_init__(self) -> None:
         def bad(name: str, value: object, want: str) -> ValueError:
             return ValueError(f"parameter '{name}' must be {want}, got {value!r}")
 
         for name, lo_ok in (("kp", False), ("kd", True), ("default_duration", False), ("default_settle", True),
-                            ("success_tolerance", False), ("stop_time", True)):
+                            ("success_tolerance", False), ("stop_time", True), ("path_tolerance", False),
+                            ("max_saturation_time", False)):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (v == 0 and not lo_ok):
                 raise bad(name, v, "a finite number " + (">= 0" if lo_ok else "> 0"))
@@ -136,6 +143,7 @@ class _Goal:
     cancel: bool = False
     max_error: float = 0.0
     saturated: bool = False
+    saturated_since_ns: int | None = None
     start_position: FloatArray = field(default_factory=lambda: np.full(2, np.nan))
 
 
@@ -174,6 +182,9 @@ class ReachController:
         self.last_tau = np.zeros(2)
         self.last_saturated = np.zeros(2, dtype=bool)
         self.last_error = 0.0
+        self.tracking_fault: str | None = None
+        """Why the last goal was aborted by tracking supervision (path or goal tolerance,
+        saturation), until the next goal is accepted; None otherwise."""
 
     # ------------------------------------------------------------------ status
     @property
@@ -250,6 +261,7 @@ class ReachController:
         if problem is not None:
             return problem
         t, s = self.resolve_times(duration, settle)
+        self.tracking_fault = None
         ee = self.arm.cmc_to_ee(np.asarray(target_cmc, dtype=float).reshape(-1))
         self._goal = _Goal(target=ee, duration=t, settle=s, start_ns=int(start_ns))
         return None
@@ -341,6 +353,12 @@ class ReachController:
         e = pd - p
         tau, sat = cartesian_pd(jac, e, vd - v, self.settings.kp, self.settings.kd, self._limits)
         err = float(np.hypot(e[0], e[1]))
+        if goal is not None and goal.line is not None and finished is None:
+            message = self._tracking(goal, err, bool(sat.any()), t_ns)
+            if message:   # abort; the safe state: hold where the arm is (damping its motion)
+                finished, pd = "aborted", p.copy()
+                self.tracking_fault = message
+                tau, sat = cartesian_pd(jac, np.zeros(2), -v, self.settings.kp, self.settings.kd, self._limits)
         self.last_tau, self.last_saturated, self.last_error = tau, sat, err
         if bool(sat.any()):
             self.saturated_cycles += 1
@@ -354,6 +372,21 @@ class ReachController:
             else:
                 feedback = Feedback(elapsed, goal.phase, err, self.arm.ee_to_cmc(pd), self.arm.ee_to_cmc(p))
         return Cycle(tau, sat, feedback, outcome)
+
+    def _tracking(self, goal: _Goal, err: float, saturated: bool, t_ns: int) -> str:
+        """Tracking supervision of a running goal: why to abort it now, or ''."""
+        s = self.settings
+        if err > s.path_tolerance:
+            return (f"path tolerance exceeded: tracking error {err * 1e3:.1f} mm > path_tolerance "
+                    f"{s.path_tolerance * 1e3:.1f} mm; holding the arm where it is")
+        if not saturated:
+            goal.saturated_since_ns = None
+        elif goal.saturated_since_ns is None:
+            goal.saturated_since_ns = t_ns
+        elif t_ns - goal.saturated_since_ns > round(s.max_saturation_time * NS):
+            return (f"torque saturated for {(t_ns - goal.saturated_since_ns) / NS:.3f} s > max_saturation_time "
+                    f"{s.max_saturation_time:g} s; holding the arm where it is")
+        return ""
 
     def _finish(self, goal: _Goal, status: Status, message: str, p: FloatArray | None, final_error: float | None,
                 t_ns: int | None = None) -> Outcome:
@@ -369,7 +402,8 @@ class ReachController:
             else:
                 status = "aborted"
                 message = (f"final error {final_error * 1e3:.3f} mm exceeds the tolerance {tol * 1e3:.3f} mm "
-                           f"(max tracking error {goal.max_error * 1e3:.3f} mm)")
+                           f"(max tracking error {goal.max_error * 1e3:.3f} mm): goal tolerance, holding the target")
+                self.tracking_fault = message
         if goal.saturated:
             message += "; torque saturated during the goal"
         nan3 = np.full(3, np.nan)
