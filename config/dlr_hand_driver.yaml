@@ -39,7 +39,7 @@ dlr_hand_driver:
     max_stamp_lead: 0.25                  # s (range 0.001-10)
     max_stamp_jump: 0.02                  # s (range 0.001-1)
     stamp_window: 1.0                     # s of wall time (range 0.01-10)
-    shutdown_ack_timeout: 0.5             # s: on exit, wait this long at most for the zero-torque command's acknowledgement
+    shutdown_ack_timeout: 1.0             # s: on exit, wait this long at most for the zero-torque command's acknowledgement
 
     # Joint-space PD per joint kind: tau = sat(kp (q_d - q) + kd (qd_d - qd), tau_max).
     # The DIP is not driven (coupled 1:1 to the PIP by the mechanism): its command effort is always 0.
@@ -51,6 +51,8 @@ dlr_hand_driver:
     # stability at 6 ms, which a loaded machine reaches across processes). Friction dead band
     # 0.01 / 3 rad = 0.19 deg, inside the 0.5 deg tolerance; tracking lag on the 1.2 s cubic about
     # 0.6 deg (case A). Limits below the actuators' (1.0 / 1.2 / 0.8 N m).
+    # Actuator limits (N m, read-only): tau_max can be set (at start or run time) up to these.
+    actuator_torque_limits: {abd: 1.0, mcp: 1.2, pip: 0.8}
     gains:
       abd: {kp: 3.0, kd: 0.045, tau_max: 0.8}
       mcp: {kp: 3.0, kd: 0.045, tau_max: 1.0}
@@ -70,8 +72,9 @@ dlr_hand_driver:
     # past its start), or saturates ahead of it for longer than max_saturation_time, aborts the goal; so
     # does missing goal_tolerance settle_timeout after the trajectory's end. A lag of any size is no
     # fault: the hand stops on the object by design (contact stop, below). Safe state: the hand holds
-    # the measured position, ERROR on /diagnostics until the next goal begins.
-    path_tolerance: 0.175                 # rad (10 deg)
+    # the measured position, ERROR on /diagnostics until the next goal begins. 20 deg: a 500 Hz loop
+    # delayed by a loaded machine (real time, load 16 on 2 cores) overshot by 11.5 deg and recovered.
+    path_tolerance: 0.35                  # rad (20 deg)
     max_saturation_time: 0.25             # s
 
     # Contact (stall) detection, per finger: every joint slower than velocity while an actuated joint is

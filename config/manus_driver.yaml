@@ -44,7 +44,7 @@ manus_driver:
     max_stamp_lead: 0.25                # s (range 0.001-10)
     max_stamp_jump: 0.02                # s (range 0.001-1)
     stamp_window: 1.0                   # s of wall time (range 0.01-10)
-    shutdown_ack_timeout: 0.5           # s: on exit, wait this long at most for the zero-torque command to be acknowledged
+    shutdown_ack_timeout: 1.0           # s: on exit, wait this long at most for the zero-torque command to be acknowledged
     default_duration: 2.0               # s, used when a goal's duration is 0
     default_settle: 1.0                 # s, used when a goal's settle_time is negative
     success_tolerance: 0.001            # m, largest final CMC error of a successful reach (the goal tolerance)

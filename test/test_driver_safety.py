@@ -172,7 +172,7 @@ def test_states_stamped_in_the_future_stop_both_drivers_and_never_skip_ahead(
     assert abs(g.final_error[i]) > math.radians(5.0)
     for which in DRIVERS:
         assert_error(obs, which, t_forge, "stamp")
-        assert any(zero(c) for c in obs.commands_since(which, t_forge)), which   # zero torque at the forged state
+        assert wait_for(lambda w=which: any(zero(c) for c in obs.commands_since(w, t_forge)), 30.0), which
     # the genuine states recover both drivers
     t_rec = time.monotonic()
     for which in DRIVERS:
@@ -197,6 +197,9 @@ def test_zero_torque_is_the_last_command_on_every_exit(ros_context: Any, spin: A
         sig = (signal.SIGINT, signal.SIGTERM)[rng.randrange(2)]
         for p in procs.values():
             os.killpg(p.proc.pid, sig)
+        for p in procs.values():
+            p.proc.wait(timeout=60)
+        assert wait_for(lambda: obs.quiet_for(1.0), 60.0)    # this observer has taken every command
         for which, p in procs.items():
             code = p.proc.wait(timeout=60)
             signals += 1

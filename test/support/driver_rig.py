@@ -59,6 +59,8 @@ class Observer(Node):
         self.reach = ThreadSafeActionClient(self, Reach, "/manus_driver/reach")
         self.grasp = ThreadSafeActionClient(self, Grasp, "/dlr_hand_driver/grasp")
         self.commands: dict[str, list[tuple[float, list[str], list[float], int]]] = {w: [] for w in DRIVERS}
+        self.latest_values: dict[str, dict[str, str]] = {}
+        """The key-values of each driver's latest diagnostics."""
         self.last_stamp: dict[str, int] = dict.fromkeys(DRIVERS, 0)
         """The stamp of each driver's latest command (that of the state it answered)."""
         self.diagnostics: dict[str, list[tuple[float, int, str, int]]] = {w: [] for w in DRIVERS}
@@ -82,6 +84,13 @@ class Observer(Node):
                     if s.name.startswith(f"{name}:"):
                         self.diagnostics[which].append((now, int.from_bytes(s.level, "little"), s.message,
                                                         int(info["source_timestamp"])))
+                        self.latest_values[which] = {kv.key: kv.value for kv in s.values}
+
+    def quiet_for(self, seconds: float) -> bool:
+        """Whether no command arrived here for ``seconds``."""
+        with self.lock:
+            last = max((c[-1][0] for c in self.commands.values() if c), default=0.0)
+        return time.monotonic() - last >= seconds
 
     def last_command(self, which: str) -> tuple[float, list[str], list[float], int] | None:
         with self.lock:

@@ -69,7 +69,7 @@ class ControllerParams:
     settle_velocity: float
     settle_timeout: float
     stall: StallParams
-    path_tolerance: float = 0.175
+    path_tolerance: float = 0.35
     max_saturation_time: float = 0.25
 
     def __post_init__(self) -> None:

@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from grasp_common.config import node_parameters
 from grasp_common.hand_model import load_hand
 from grasp_common.loop_timing import LoopTiming
 from grasp_common.ros import (
@@ -42,19 +43,30 @@ from grasp_common.ros import (
     ns_to_stamp,
     stamp_to_ns,
 )
+from grasp_common.runtime_params import check_changes
 from grasp_common.safety import SafetyLimits, SafetySupervisor
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from dlr_hand_driver.controller import Cycle, GoalRefused, Outcome
 from dlr_hand_driver.goal import GoalError, JointGoal, make_goal, resolve_target
-from dlr_hand_driver.settings import NODE_NAME, PARAMS_FILE, build_controller, build_tolerances
+from dlr_hand_driver.runtime import actuator_limits, runtime_validators
+from dlr_hand_driver.settings import (
+    NODE_NAME,
+    PARAMS_FILE,
+    build_controller,
+    build_controller_params,
+    build_gains,
+    build_tolerances,
+)
 from dlr_hand_driver.state import Freshness, StateError, StateReader
 from dlr_hand_driver.structure import HandStructure
 from grasp_interfaces.action import Grasp
@@ -80,8 +92,18 @@ class DlrHandDriverNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        p = declare_from_yaml(self, PARAMS_FILE)
-        self._p = p
+        defaults = node_parameters(PARAMS_FILE, NODE_NAME)
+        limits = actuator_limits(defaults)   # the actuators' (read-only)
+        self._runtime = runtime_validators(limits)
+        p = declare_from_yaml(self, PARAMS_FILE, read_only=[k for k in defaults if k not in self._runtime])
+        self._actuator_limits = actuator_limits(p)
+        self._runtime = runtime_validators(self._actuator_limits)
+        for key, check in self._runtime.items():   # the start-up values within the same bounds as at run time
+            try:
+                check(p[key])
+            except ValueError as exc:
+                raise ValueError(f"parameter {key} {exc}") from None
+        self._p = dict(p)
         self._trigger = str(p["trigger"])
         if self._trigger not in ("timer", "state"):
             raise ValueError(f"parameter trigger must be 'timer' or 'state', got {self._trigger!r}")
@@ -138,8 +160,11 @@ class DlrHandDriverNode(Node):
         self.create_timer(max(self._state_timeout_ns / 4e9, 1e-3), self._on_watchdog,
                           callback_group=MutuallyExclusiveCallbackGroup())
         # Wall-clock timers: they run when sim time stops (a killed or frozen backend).
-        self.create_timer(self.safety.timeout_ns / 1e9 / float(p["watchdog_checks"]), self._on_wall_watchdog,
-                          clock=steady, callback_group=MutuallyExclusiveCallbackGroup())
+        self._steady = steady
+        self._watchdog_group = MutuallyExclusiveCallbackGroup()
+        self._wall_watchdog = self.create_timer(self.safety.timeout_ns / 1e9 / float(p["watchdog_checks"]),
+                                                self._on_wall_watchdog, clock=steady,
+                                                callback_group=self._watchdog_group)
         diag_rate = float(p["diagnostics_rate"])
         if not (math.isfinite(diag_rate) and diag_rate >= 1.0):
             raise ValueError(f"parameter diagnostics_rate must be >= 1 Hz, got {diag_rate}")
@@ -149,9 +174,37 @@ class DlrHandDriverNode(Node):
         self._action = ActionServer(self, Grasp, "~/grasp", execute_callback=self._deferred.finish,
                                     goal_callback=self._on_goal, handle_accepted_callback=self._on_accepted,
                                     cancel_callback=self._on_cancel, callback_group=ReentrantCallbackGroup())
+        self.add_on_set_parameters_callback(self._on_set_parameters)   # after every declaration
         self.get_logger().info(
             f"DLR-HIT-Hand II driver: {self._state_topic} -> {p['command_topic']}, trigger {self._trigger}"
             + (f" at {rate:g} Hz" if self._trigger == "timer" else "") + f", action {self._action_name()}")
+
+    # ------------------------------------------------------------------ parameters
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Run-time changes: validated and applied (dlr_hand_driver.runtime), or refused with the reason."""
+        accepted, reason = check_changes({q.name: q.value for q in params}, self._runtime)
+        if reason is None:
+            try:
+                merged = {**self._p, **accepted}
+                gains, cparams = build_gains(self.structure, merged), build_controller_params(merged)
+                limits = SafetyLimits.from_params(merged)
+            except ValueError as exc:
+                reason = str(exc)
+        if reason is not None:
+            self.get_logger().warning(f"parameter change refused: {reason}")
+            return SetParametersResult(successful=False, reason=reason)
+        with self._lock:
+            self._p = merged
+            self.controller.gains, self.controller.params = gains, cparams
+            self._default_duration = float(merged["default_duration"])
+            self.safety.limits = limits
+            self._fresh.timeout_ns = round(float(merged["state_timeout"]) * 1e9)
+            self.destroy_timer(self._wall_watchdog)
+            self._wall_watchdog = self.create_timer(
+                self.safety.timeout_ns / 1e9 / float(merged["watchdog_checks"]), self._on_wall_watchdog,
+                clock=self._steady, callback_group=self._watchdog_group)
+        self.get_logger().info(f"parameters changed: {accepted}")
+        return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ control loop
     def _action_name(self) -> str:
@@ -413,6 +466,8 @@ class DlrHandDriverNode(Node):
             "malformed_stamps_total": str(self.safety.malformed),
             **self.timing.diagnostic_values(),  # the control cycles since the previous diagnostics
             "cycles": str(self._cycles),
+            "gains": "; ".join(f"{k} kp {self._p[f'gains.{k}.kp']:g} kd {self._p[f'gains.{k}.kd']:g} "
+                               f"tau_max {self._p[f'gains.{k}.tau_max']:g}" for k in ("abd", "mcp", "pip")),
             "saturated_cycles": str(self._saturated_cycles),
             "stopped_on_contact_now": ",".join(self.controller.stopped_on_contact),
             "last_goal": "" if last is None else f"{last.status}: {last.message}",

@@ -22,6 +22,7 @@ holds where the arm is. All the control logic lives in :mod:`manus_driver.reach`
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 import time
@@ -31,6 +32,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point
 from grasp_common.arm_model import load_arm
+from grasp_common.config import node_parameters
 from grasp_common.loop_timing import LoopTiming
 from grasp_common.ros import (
     STATE_QOS,
@@ -41,15 +43,19 @@ from grasp_common.ros import (
     run_node,
     stamp_to_ns,
 )
+from grasp_common.runtime_params import check_changes
 from grasp_common.safety import SafetyLimits, SafetySupervisor
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from grasp_interfaces.action import Reach
+from manus_driver.params import RUNTIME, settings_changes
 from manus_driver.reach import Cycle, Outcome, ReachController, ReachSettings, state_problem
 
 PARAMS_FILE = "manus_driver.yaml"
@@ -65,7 +71,14 @@ class ManusDriverNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        p = declare_from_yaml(self, PARAMS_FILE, node_name=NODE_NAME)
+        read_only = [k for k in node_parameters(PARAMS_FILE, NODE_NAME) if k not in RUNTIME]
+        p = declare_from_yaml(self, PARAMS_FILE, node_name=NODE_NAME, read_only=read_only)
+        for key, check in RUNTIME.items():   # the start-up values within the same bounds as at run time
+            try:
+                check(p[key])
+            except ValueError as exc:
+                raise ValueError(f"parameter '{key}' {exc}") from None
+        self._p = dict(p)
         self.arm = load_arm(p["arm_file"])
         self.trigger = str(p["trigger"])
         if self.trigger not in ("timer", "state"):
@@ -133,13 +146,36 @@ class ManusDriverNode(Node):
             self._timer = self.create_timer(float(p["state_timeout"]) / 4.0, self._on_watchdog)
         # Wall-clock timers: they run when sim time stops (a killed or frozen backend).
         steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._steady = steady
         self._wall_watchdog = self.create_timer(self.safety.timeout_ns / 1e9 / float(p["watchdog_checks"]),
                                                 self._on_wall_watchdog, clock=steady)
         self._diag_timer = self.create_timer(1.0 / float(p["diagnostics_rate"]), self._publish_diagnostics,
                                              clock=steady)
+        self.add_on_set_parameters_callback(self._on_set_parameters)   # after every declaration
         self.get_logger().info(
             f"manus driver: trigger {self.trigger}, control_rate {p['control_rate']} Hz, kp {self.settings.kp} N/m, "
             f"kd {self.settings.kd} N s/m, state {p['state_topic']}, commands {p['command_topic']}")
+
+    # ------------------------------------------------------------------ parameters
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Run-time changes: validated and applied (manus_driver.params.RUNTIME), or refused with the reason."""
+        accepted, reason = check_changes({q.name: q.value for q in params}, RUNTIME)
+        if reason is not None:
+            self.get_logger().warn(f"parameter change refused: {reason}")
+            return SetParametersResult(successful=False, reason=reason)
+        with self._lock:
+            merged = {**self._p, **accepted}
+            limits = SafetyLimits.from_params(merged)
+            settings = dataclasses.replace(self.settings, **settings_changes(accepted))
+            self._p, self.settings, self.controller.settings = merged, settings, settings
+            self.safety.limits = limits
+            self._timeout_ns = round(float(merged["state_timeout"]) * 1e9)
+            self.destroy_timer(self._wall_watchdog)
+            self._wall_watchdog = self.create_timer(
+                self.safety.timeout_ns / 1e9 / float(merged["watchdog_checks"]), self._on_wall_watchdog,
+                clock=self._steady)
+        self.get_logger().info(f"parameters changed: {accepted}")
+        return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ states
     def _now_ns(self) -> int:
@@ -382,6 +418,7 @@ class ManusDriverNode(Node):
                 "faults_total": str(ctl.faults),
                 "tracking_error_m": f"{ctl.last_error:.6f}",
                 "torque_nm": str([round(float(t), 4) for t in ctl.last_tau]),
+                "gains": f"kp {self.settings.kp:g} N/m, kd {self.settings.kd:g} N s/m",
                 "state_age_s": f"{(now - self._fresh_ns) / 1e9:.3f}" if self._fresh_ns is not None else "inf",
                 "state_age_wall_s": f"{self.safety.age_s(time.monotonic_ns()):.3f}",
                 "watchdog_timeout_s": f"{self.safety.timeout_ns / 1e9:g} ({self.safety.timeout_name})",
