@@ -111,8 +111,8 @@ def test_a_value_the_node_refuses_fails_the_ready_phase_with_its_reason(tmp_path
                           "--isolated", "--ros-args", "-p", "state_timeout:=-1.0"],
                          capture_output=True, text=True, timeout=180)
     assert res.returncode == 1, res.stdout + res.stderr
-    assert ("FAILED in phase 'ready': a node could not start: parameter 'state_timeout' must be a positive number, "
-            "got -1.0") in res.stderr
+    assert ("FAILED in phase 'ready': a node could not start: parameter 'state_timeout' must be a finite number "
+            "in [0.01, 2] s, got -1.0") in res.stderr
     assert "Traceback" not in res.stderr
     start = next(line for line in res.stderr.splitlines() if line.startswith("[start]"))
     assert "ROS_DOMAIN_ID=" in start and "(isolated)" in start   # others can watch the run's domain
@@ -128,7 +128,7 @@ def test_ros_args_reach_the_node_processes(tmp_path: Path) -> None:
     assert report["failed_phase"] == "ready"
     assert "manus_driver" in report["message"]
     log = (out / "logs" / "manus_driver.log").read_text()
-    assert "parameter 'state_timeout' must be a positive number, got -1.0" in log
+    assert "parameter 'state_timeout' must be a finite number in [0.01, 2] s, got -1.0" in log
     assert "Traceback" not in log
 
 
