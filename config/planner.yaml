@@ -16,6 +16,16 @@ grasp_planner:
     alpha_bounds_deg: [-30.0, 30.0]      # allowed axis inclination in the palm plane (about x_H)
     axis_plane_tolerance_deg: 1.0        # max angle of the object's axis out of the palm plane
     enforce_limits: false                # true: constrain the optimization to the joint limits
+    # paper: the paper's chain (proximal and middle links tangent, DIP = PIP commanded afterwards: the
+    # fingertips overlap the object); coupled: DIP = PIP and no link penetrating the object inside
+    # the optimization, joints inside their limits (design note, "The coupled formulation").
+    formulation: paper
+    contact_tolerance: 1.0e-4            # m: a link this close to the surface touches it; a plan is feasible
+                                         # when no link overlaps the object by more (and its joints are in limits)
+    quality:                             # Ferrari-Canny grasp quality of the plan's contacts (grasp_planner.quality)
+      mu: 0.5                            # Coulomb friction coefficient (a request may give its own)
+      friction_edges: 8                  # friction cone edges, the first along the object's axis: part of the
+                                         # definition (the phase changes epsilon by up to 50 %)
     limit_tolerance_deg: 1.0e-6          # slack before a planned angle counts as a limit violation
     solver:
       method: newton                     # newton (vectorized grid + safeguarded Newton) or nelder-mead
@@ -39,6 +49,17 @@ grasp_planner:
       # times its estimated interpolation error across the cell.
       start_table: 16
       start_table_margin: 3.0
+      # The coupled formulation (same d grid and n_starts): per finger the MCP and PIP on the boundary
+      # of the feasible set, found by root searches to coupled_xtol_angle; an optimum inside the limits
+      # by golden-section search to coupled_xtol_interior; d (alpha) by zooming coupled_zoom_points
+      # points between a grid minimum's neighbours until the spacing is below coupled_xtol_d
+      # (coupled_xtol_alpha): f is very flat in d near its optimum, so the search converges on d.
+      coupled_xtol_angle: 1.0e-12        # rad
+      coupled_xtol_interior: 1.0e-7      # rad
+      coupled_xtol_d: 1.0e-4             # m
+      coupled_xtol_alpha: 1.0e-3         # rad
+      coupled_zoom_points: 15
+      coupled_max_iter: 100
     # -- the node (service, markers, request checks) ----------------------------------------------
     service_name: ~/plan_grasp           # grasp_interfaces/srv/PlanGrasp (read-only at run time)
     marker_topic: ~/plan_markers         # visualization_msgs/MarkerArray of the last plan, transient local (read-only)
@@ -62,6 +83,9 @@ grasp_planner:
       link_color: [0.95, 0.75, 0.35, 1.0]
       joint_color: [0.8, 0.25, 0.2, 1.0]
       cmc_color: [0.15, 0.75, 0.25, 1.0]
+      contact_diameter: 0.006            # m, spheres at the planned contacts (on the object's surface)
+      normal_length: 0.02                # m, arrows of the contact normals (out of the object)
+      contact_color: [0.1, 0.1, 0.1, 1.0]
 # The grasp-plan command-line client (it is a ROS node named grasp_plan_<pid> when it calls the service).
 grasp_plan:
   ros__parameters:

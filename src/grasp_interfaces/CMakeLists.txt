@@ -45,6 +45,7 @@ set(msg_files
   "msg/FingerGrasp.msg"
   "msg/Contact.msg"
   "msg/ContactArray.msg"
+  "msg/GraspQuality.msg"
 )
 set(srv_files
   "srv/PlanGrasp.srv"

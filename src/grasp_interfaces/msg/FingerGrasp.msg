@@ -9,3 +9,4 @@ float64 dist_mcp           # MCP joint axis distance to the object surface (m)
 float64 dist_pip           # PIP joint axis distance to the object surface (m)
 float64 dist_dip           # DIP joint axis distance to the object surface (m)
 bool in_objective          # whether this finger entered the objective's sum
+float64[3] link_clearance  # proximal, middle, distal link: distance of the segment from the axis minus r + t_k (m), DIP = PIP; negative = overlap

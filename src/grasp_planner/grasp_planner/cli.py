@@ -51,6 +51,11 @@ def build_parser(defaults: dict[str, Any]) -> argparse.ArgumentParser:
     p.add_argument("--fingers", default=None, metavar="LIST",
                    help=f"comma-separated fingers of the objective's sum, among {','.join(LONG_FINGERS)} "
                         "(default: the planner's setting)")
+    p.add_argument("--formulation", choices=("paper", "coupled"), default="",
+                   help="paper: the paper's chain (links tangent, DIP = PIP afterwards); coupled: DIP = PIP and no "
+                        "link inside the object in the optimization (default: the planner's setting)")
+    p.add_argument("--mu", type=float, default=None, metavar="MU",
+                   help="friction coefficient of the grasp quality, >= 0 (default: the planner's quality.mu)")
     p.add_argument("--json", action="store_true", help="print one JSON object (SI units, radians)")
     p.add_argument("--local", action="store_true",
                    help="plan in this process with the config/ defaults, without ROS")
@@ -109,15 +114,28 @@ def format_table(result: dict[str, Any]) -> str:
             f"objective {_mm(result['objective_m'], '.3f')} mm   "
             f"reachable {'yes' if result['reachable'] else 'NO'} (margin {_mm(margin, '.1f')} mm)",
             "",
-            "finger      MCP     PIP     DIP   tip clearance   DIP tangent",
-            "            deg     deg     deg              mm           deg",
+            f"formulation {result['formulation']}   feasible {'yes' if result['feasible'] else 'NO'}",
+            "",
+            "finger      MCP     PIP     DIP   tip clearance   DIP tangent   link clearance (prox, mid, dist)",
+            "            deg     deg     deg              mm           deg                                mm",
         ]
         joints = result["joints"]
         for f in LONG_FINGERS:
             fg = result["fingers"].get(f, {})
             lines.append(
                 f"{f:<8}{_deg(joints.get(f'{f}_mcp'))} {_deg(joints.get(f'{f}_pip'))} {_deg(joints.get(f'{f}_dip'))}"
-                f"  {_mm(fg.get('tip_clearance_m'), '14.1f')}  {_deg(fg.get('dip_geometric_rad'), '12.1f')}")
+                f"  {_mm(fg.get('tip_clearance_m'), '14.1f')}  {_deg(fg.get('dip_geometric_rad'), '12.1f')}"
+                f"   {' '.join(_mm(v, '7.2f') for v in fg.get('link_clearance_m', []))}")
+        lines.append("")
+        lines.append("contacts (point in mm, normal out of the object):")
+        for c in result["contacts"]:
+            px, py, pz = c["point_m"]
+            nx, ny, nz = c["normal"]
+            lines.append(f"  {c['finger']:<7} {c['link']:<9} ({_mm(px, '.2f')}, {_mm(py, '.2f')}, {_mm(pz, '.2f')})  "
+                         f"n ({nx:.3f}, {ny:.3f}, {nz:.3f})")
+        q = result["quality"]
+        lines.append(f"quality (mu {q['mu']:g}, torque scale {_mm(q['torque_scale_m'], '.1f')} mm): epsilon "
+                     f"{q['epsilon']:.4f}, volume {q['volume']:.4g}, force closure {'yes' if q['force_closure'] else 'no'}")
         lines.append("")
         lines.append("limit violations: " + (", ".join(result["limit_violations"]) or "none"))
         lines.append("warnings:" + ("" if result["warnings"] else " none"))
@@ -152,7 +170,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     try:
         request = make_request(args.position, args.radius, axis=args.axis, frame_id=args.frame,
-                               alpha_mode=args.alpha, fingers=fingers, height=args.height)
+                               alpha_mode=args.alpha, fingers=fingers, height=args.height,
+                               formulation=args.formulation, mu=args.mu)
     except ValueError as exc:
         print(f"grasp-plan: error: --axis: {exc}", file=sys.stderr)
         return EXIT_USAGE

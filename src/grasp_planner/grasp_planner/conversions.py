@@ -17,21 +17,25 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
+from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Vector3
 from grasp_common.arm_model import ArmModel
 from grasp_common.hand_model import JOINT_NAMES, LONG_FINGERS
 from numpy.typing import ArrayLike, NDArray
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
-from grasp_interfaces.msg import FingerGrasp
+from grasp_interfaces.msg import Contact, FingerGrasp, GraspQuality
 from grasp_interfaces.srv import PlanGrasp
 from grasp_planner.errors import PlanningError
 from grasp_planner.planner import GraspPlan
+from grasp_planner.quality import check_mu
+
+if TYPE_CHECKING:
+    from grasp_planner.contacts import GraspAnalysis
 
 Array = NDArray[np.float64]
 
@@ -61,6 +65,10 @@ class PlanRequest:
     frame_id : str
         The frame of the request and of the response (the world frame when the request's was empty).
     stamp : builtin_interfaces.msg.Time
+    formulation : str or None
+        None = the planner's default.
+    mu : float or None
+        Friction coefficient of the quality; None = the planner's default.
     """
 
     center: Array
@@ -72,6 +80,8 @@ class PlanRequest:
     fingers: tuple[str, ...] | None
     frame_id: str
     stamp: Time
+    formulation: str | None = None
+    mu: float | None = None
 
 
 @dataclass(frozen=True)
@@ -148,10 +158,17 @@ def parse_request(request: Any, world_frame: str, known_frames: tuple[str, ...],
     if any(not f.strip() for f in fingers):
         raise RequestError(f"empty finger name in the finger set {list(fingers)}; choose among "
                            f"{', '.join(LONG_FINGERS)}")
+    mus = [float(v) for v in request.mu]
+    if len(mus) > 1:
+        raise RequestError(f"mu takes at most one value (empty = the planner's default), got {len(mus)}")
+    try:
+        mu = check_mu(mus[0]) if mus else None
+    except ValueError as exc:
+        raise RequestError(str(exc)) from None
     return PlanRequest(
         center=np.array(center), orientation_xyzw=np.array(qn), axis=np.array(axis), radius=float(request.radius),
         height=height, alpha_mode=mode or None, fingers=fingers or None, frame_id=frame,
-        stamp=request.object_pose.header.stamp,
+        stamp=request.object_pose.header.stamp, formulation=str(request.formulation) or None, mu=mu,
     )
 
 
@@ -228,8 +245,27 @@ def failure_response(message: str) -> Any:
     return PlanGrasp.Response(success=False, message=message)
 
 
-def plan_response(plan: GraspPlan, request: PlanRequest, reach: Reach, refuse_unreachable: bool = True) -> Any:
-    """The ``PlanGrasp.Response`` of a plan.
+def _point(v: ArrayLike) -> Point:
+    x, y, z = (float(c) for c in np.asarray(v, dtype=float).reshape(3))
+    return Point(x=x, y=y, z=z)
+
+
+def contact_messages(analysis: GraspAnalysis) -> list[Any]:
+    """The planned contacts as ``grasp_interfaces/Contact`` (the joint moving the link; no force)."""
+    from grasp_planner.contacts import LINKS, PALM
+
+    out = []
+    for c in analysis.contacts:
+        joint = "" if c.finger == PALM else f"{c.finger}_{('mcp', 'pip', 'dip')[LINKS.index(c.link)]}"
+        n = [float(v) for v in c.normal]
+        out.append(Contact(finger=c.finger, link=c.link, joint=joint, point=_point(c.point), normal_force=0.0,
+                           penetration=max(0.0, -c.clearance), normal=Vector3(x=n[0], y=n[1], z=n[2])))
+    return out
+
+
+def plan_response(plan: GraspPlan, request: PlanRequest, reach: Reach, refuse_unreachable: bool = True,
+                  analysis: GraspAnalysis | None = None) -> Any:
+    """The ``PlanGrasp.Response`` of a plan (``analysis``: its contacts and quality, when computed).
 
     When the CMC is out of the arm's reach the plan is still filled in (``reachable`` false,
     ``reach_margin`` < 0) with a warning saying by how much, and, if ``refuse_unreachable``,
@@ -248,11 +284,12 @@ def plan_response(plan: GraspPlan, request: PlanRequest, reach: Reach, refuse_un
     fingers = [
         FingerGrasp(finger=f.name, mcp=f.mcp, pip=f.pip, dip=f.dip, dip_geometric=f.dip_geometric,
                     tip_clearance=f.tip_clearance, dist_mcp=f.dist_mcp, dist_pip=f.dist_pip, dist_dip=f.dist_dip,
-                    in_objective=f.in_objective)
-        for f in (plan.fingers[name] for name in LONG_FINGERS)
+                    in_objective=f.in_objective,
+                    link_clearance=[float(v) for v in analysis.clearance[k]] if analysis is not None else [0.0] * 3)
+        for k, f in enumerate(plan.fingers[name] for name in LONG_FINGERS)
     ]
     warnings = list(plan.warnings)
-    summary = (f"planned: d = {plan.d * 1000:.2f} mm, alpha = {math.degrees(plan.alpha):.2f} deg, "
+    summary = (f"planned ({plan.formulation}): d = {plan.d * 1000:.2f} mm, alpha = {math.degrees(plan.alpha):.2f} deg, "
                f"f = {plan.objective * 1000:.3f} mm ({'+'.join(plan.objective_fingers)}), "
                f"{len(plan.limit_violations)} limit violation(s), {len(warnings)} warning(s)")
     message = summary
@@ -261,17 +298,26 @@ def plan_response(plan: GraspPlan, request: PlanRequest, reach: Reach, refuse_un
         warnings.append(f"the arm cannot reach the planned CMC: {why}")
         if refuse_unreachable:
             message = f"the arm cannot reach the planned CMC: {why}; {summary}"
+    quality = GraspQuality()
+    if analysis is not None:
+        q = analysis.quality
+        quality = GraspQuality(mu=q.mu, torque_scale=q.torque_scale, epsilon=q.epsilon, volume=q.volume,
+                               force_closure=q.force_closure)
     return PlanGrasp.Response(
         success=reach.reachable or not refuse_unreachable, message=message, cmc_pose=pose, joint_state=joints, alpha=plan.alpha,
         objective=plan.objective, palm_offset=plan.palm_offset, axis_distance=plan.d, fingers=fingers,
         limit_violations=list(plan.limit_violations), limits_enforced=plan.limits_enforced,
         reachable=reach.reachable, reach_margin=reach.margin, warnings=warnings,
         iterations=int(plan.iterations), evaluations=int(plan.evaluations), solve_time=plan.solve_time,
+        formulation=plan.formulation, feasible=analysis.feasible if analysis is not None else False,
+        contacts=contact_messages(analysis) if analysis is not None else [],
+        quality=quality,
     )
 
 
 def make_request(position: ArrayLike, radius: float, *, axis: ArrayLike = (0.0, 0.0, 1.0), frame_id: str = "",
-                 alpha_mode: str = "", fingers: tuple[str, ...] | list[str] = (), height: float = 0.0) -> Any:
+                 alpha_mode: str = "", fingers: tuple[str, ...] | list[str] = (), height: float = 0.0,
+                 formulation: str = "", mu: float | None = None) -> Any:
     """A ``PlanGrasp.Request`` for a cylinder at ``position`` with its axis along ``axis``.
 
     Raises
@@ -289,6 +335,8 @@ def make_request(position: ArrayLike, radius: float, *, axis: ArrayLike = (0.0, 
     req.height = float(height)
     req.alpha_mode = alpha_mode
     req.fingers = list(fingers)
+    req.formulation = formulation
+    req.mu = [] if mu is None else [float(mu)]
     return req
 
 
@@ -304,10 +352,14 @@ def response_to_dict(response: Any) -> dict[str, Any]:
     Keys: ``success``, ``message``, ``frame_id``, ``cmc_m``, ``hand_orientation_xyzw``, ``alpha_rad``,
     ``objective_m``, ``axis_distance_m``, ``palm_offset_m``, ``joints`` (all 20 names),
     ``fingers`` (per long finger: ``tip_clearance_m``, ``dip_geometric_rad``), ``limit_violations``,
-    ``warnings``, ``reachable``, ``reach_margin_m``, ``iterations``, ``evaluations``, ``solve_time_s``.
+    ``warnings``, ``reachable``, ``reach_margin_m``, ``iterations``, ``evaluations``, ``solve_time_s``,
+    ``formulation``, ``feasible``, ``contacts`` (each ``finger`` (``palm`` for the palm), ``link``,
+    ``point_m``, ``normal``), per finger ``link_clearance_m`` (proximal, middle, distal) and
+    ``quality`` (``mu``, ``torque_scale_m``, ``epsilon``, ``volume``, ``force_closure``).
     A response without a plan has null numbers and empty collections.
     """
     planned = len(response.joint_state.name) > 0
+    q = response.quality
     pose = response.cmc_pose.pose
     p, o = pose.position, pose.orientation
     return {
@@ -323,7 +375,8 @@ def response_to_dict(response: Any) -> dict[str, Any]:
         "joints": {str(n): _num(v) for n, v in zip(response.joint_state.name, response.joint_state.position,
                                                      strict=True)},
         "fingers": {str(f.finger): {"tip_clearance_m": _num(f.tip_clearance),
-                                    "dip_geometric_rad": _num(f.dip_geometric)} for f in response.fingers},
+                                    "dip_geometric_rad": _num(f.dip_geometric),
+                                    "link_clearance_m": [_num(v) for v in f.link_clearance]} for f in response.fingers},
         "limit_violations": [str(n) for n in response.limit_violations],
         "warnings": [str(w) for w in response.warnings],
         "reachable": bool(response.reachable),
@@ -331,4 +384,11 @@ def response_to_dict(response: Any) -> dict[str, Any]:
         "iterations": int(response.iterations),
         "evaluations": int(response.evaluations),
         "solve_time_s": _num(response.solve_time) if planned else None,
+        "formulation": str(response.formulation) if planned else None,
+        "feasible": bool(response.feasible),
+        "contacts": [{"finger": str(c.finger), "link": str(c.link), "point_m": [_num(c.point.x), _num(c.point.y),
+                      _num(c.point.z)], "normal": [_num(c.normal.x), _num(c.normal.y), _num(c.normal.z)]}
+                     for c in response.contacts],
+        "quality": {"mu": _num(q.mu), "torque_scale_m": _num(q.torque_scale), "epsilon": _num(q.epsilon),
+                    "volume": _num(q.volume), "force_closure": bool(q.force_closure)} if planned else None,
     }

@@ -3,7 +3,9 @@
 One array per plan: a DELETEALL (so markers of an earlier plan disappear), then the cylinder at the
 requested pose (namespace ``object``), each long finger's links as a line list (``links``, id = the
 finger's index in index, middle, ring, little) and its joints MCP, PIP, DIP and the fingertip as a
-sphere list (``joints``), and the CMC as a sphere (``cmc``). Sizes and colours are a
+sphere list (``joints``), the CMC as a sphere (``cmc``) and, when given, the planned contacts as
+spheres (``contacts``, id 0) with their normals out of the object as arrows (``normals``, one id
+per contact, ``normal_length`` long). Sizes and colours are a
 :class:`MarkerStyle`, read from the node's parameters.
 
 Pure: message types only, no rclpy.
@@ -11,6 +13,7 @@ Pure: message types only, no rclpy.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -41,6 +44,9 @@ class MarkerStyle:
     link_color: RGBA
     joint_color: RGBA
     cmc_color: RGBA
+    contact_diameter: float
+    normal_length: float
+    contact_color: RGBA
 
     @classmethod
     def from_parameters(cls, params: dict[str, Any], prefix: str = "markers.") -> MarkerStyle:
@@ -69,6 +75,8 @@ class MarkerStyle:
             joint_diameter=size("joint_diameter"), cmc_diameter=size("cmc_diameter"),
             object_color=color("object_color"), link_color=color("link_color"),
             joint_color=color("joint_color"), cmc_color=color("cmc_color"),
+            contact_diameter=size("contact_diameter"), normal_length=size("normal_length"),
+            contact_color=color("contact_color"),
         )
 
 
@@ -90,7 +98,8 @@ def _marker(header: Header, ns: str, mid: int, mtype: int, scale: tuple[float, f
 
 
 def plan_markers(plan: GraspPlan, frame_id: str, stamp: Time, style: MarkerStyle, *,
-                 object_orientation_xyzw: ArrayLike | None = None, object_height: float = 0.0) -> Any:
+                 object_orientation_xyzw: ArrayLike | None = None, object_height: float = 0.0,
+                 contacts: Sequence[tuple[ArrayLike, ArrayLike]] = ()) -> Any:
     """The MarkerArray showing ``plan`` in RViz (see the module docstring).
 
     Parameters
@@ -105,6 +114,8 @@ def plan_markers(plan: GraspPlan, frame_id: str, stamp: Time, style: MarkerStyle
         z to the plan's axis.
     object_height : float
         The cylinder's height (m); 0 = unknown, drawn ``style.default_object_height`` tall.
+    contacts : sequence of (point, normal)
+        Contact points on the object and their unit normals out of it (the plan's frame).
     """
     header = Header(stamp=Time(sec=stamp.sec, nanosec=stamp.nanosec), frame_id=frame_id)
     out = MarkerArray()
@@ -134,4 +145,14 @@ def plan_markers(plan: GraspPlan, frame_id: str, stamp: Time, style: MarkerStyle
     cmc = _marker(header, "cmc", 0, Marker.SPHERE, (c, c, c), style.cmc_color)
     cmc.pose.position = _point(plan.cmc_world)
     out.markers.append(cmc)
+    if contacts:
+        d = style.contact_diameter
+        spheres = _marker(header, "contacts", 0, Marker.SPHERE_LIST, (d, d, d), style.contact_color)
+        spheres.points = [_point(p) for p, _ in contacts]
+        out.markers.append(spheres)
+        for i, (p, n) in enumerate(contacts):
+            arrow = _marker(header, "normals", i, Marker.ARROW, (0.2 * d, 0.4 * d, 0.4 * d), style.contact_color)
+            start = np.asarray(p, dtype=float)
+            arrow.points = [_point(start), _point(start + style.normal_length * np.asarray(n, dtype=float))]
+            out.markers.append(arrow)
     return out

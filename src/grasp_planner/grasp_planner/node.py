@@ -111,7 +111,9 @@ class GraspPlannerNode(Node):
         req = handled.request
         self._marker_pub.publish(plan_markers(
             handled.plan, req.frame_id, req.stamp, self._service.settings.markers,
-            object_orientation_xyzw=req.orientation_xyzw, object_height=req.height))
+            object_orientation_xyzw=req.orientation_xyzw, object_height=req.height,
+            contacts=[((c.point.x, c.point.y, c.point.z), (c.normal.x, c.normal.y, c.normal.z))
+                      for c in handled.response.contacts]))
 
     def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
         merged = dict(self._params)

@@ -47,6 +47,7 @@ from grasp_planner.errors import (
     PlanningError,
     ZeroAxisError,
 )
+from grasp_planner.coupled import minimize_coupled, solve_fingers
 from grasp_planner.objective import Objective, check_fingers
 from grasp_planner.optimizer import (
     Minimum,
@@ -61,7 +62,7 @@ from grasp_planner.optimizer import (
     minimize_nelder_mead,
     unimodal_minimum,
 )
-from grasp_planner.settings import ALPHA_MODES, PlannerConfig, default_planner_config, file_version
+from grasp_planner.settings import ALPHA_MODES, FORMULATIONS, PlannerConfig, default_planner_config, file_version
 from grasp_planner.wrapping import (
     ChainParams,
     FixedAlphaObjective,
@@ -156,6 +157,7 @@ class GraspPlan:
     alpha_object: float = 0.0
     alpha_mode: str = "fixed"
     objective_fingers: tuple[str, ...] = ()
+    formulation: str = "paper"
 
     def joint_positions(self, names: tuple[str, ...] = JOINT_NAMES) -> list[float]:
         """Joint angles in the order of ``names`` (default all 20, finger-major)."""
@@ -297,7 +299,7 @@ def _assemble(
     dip_geometric: list[float], tip_clearance: list[float], dist: list[list[float]], points_hand: Array,
     points_world: Array, limits_enforced: bool, warnings: list[str], iterations: int, evaluations: int,
     solve_time: float, radius: float, center_world: Array, axis_world: Array, alpha_object: float, alpha_mode: str,
-    objective_fingers: tuple[str, ...],
+    objective_fingers: tuple[str, ...], formulation: str = "paper",
 ) -> GraspPlan:
     """A :class:`GraspPlan` from one object's numbers (per-finger lists in LONG_FINGERS order, ``violated``
     the indices of the joints outside their limits; the arrays become the plan's own: pass copies)."""
@@ -316,6 +318,7 @@ def _assemble(
         "limits_enforced": limits_enforced, "warnings": warnings, "iterations": iterations, "evaluations": evaluations,
         "solve_time": solve_time, "radius": radius, "center_world": center_world, "axis_world": axis_world,
         "alpha_object": alpha_object, "alpha_mode": alpha_mode, "objective_fingers": objective_fingers,
+        "formulation": formulation,
     })
 
 
@@ -786,8 +789,11 @@ def plan_grasp(
     enforce_limits: bool | None = None,
     config: PlannerConfig | None = None,
     solver: SolverOptions | None = None,
+    formulation: str | None = None,
 ) -> GraspPlan:
     """Plan one cylindrical grasp; arguments as :func:`plan_batch` for a single object.
+
+    ``formulation``: ``"paper"`` (the default of ``config``) or ``"coupled"`` (:func:`plan_coupled`).
 
     The same plan as ``plan_batch(...).plan(0)`` (equal within a few units in the last place):
     the Newton method without enforced limits runs a single-object path (Python scalars and a
@@ -813,6 +819,11 @@ def plan_grasp(
     if _ndim(radius, rr) != 0:
         raise InputShapeError(f"the radius must be a single number in metres, got {radius!r}")
     resolved = _resolve(hand, config, alpha_mode, alpha_bounds, fingers, enforce_limits, solver)
+    form = resolved[1].formulation if formulation is None else formulation
+    if form != "paper":
+        if form not in FORMULATIONS:
+            raise PlanningError(f"unknown formulation {str(form)[:100]!r}; choose among {', '.join(FORMULATIONS)}")
+        return plan_coupled(t_start, resolved, center_world, axis_world, radius)
     plan = _plan_one(t_start, resolved, c, ax, rr)
     if plan is not None:
         return plan
@@ -1068,4 +1079,79 @@ def _plan_one(
         warnings=warnings, iterations=m.iterations, evaluations=m.evaluations,
         solve_time=time.perf_counter() - t_start, radius=r, center_world=c, axis_world=np.array([ux, uy, uz]),
         alpha_object=alpha_obj, alpha_mode=mode, objective_fingers=fs,
+    )
+
+
+# -- the coupled formulation ------------------------------------------------------------------
+def plan_coupled(
+    t_start: float,
+    resolved: tuple[HandModel, PlannerConfig, str, tuple[float, float], tuple[str, ...], bool, SolverOptions],
+    center_world: ArrayLike,
+    axis_world: ArrayLike,
+    radius: ArrayLike,
+) -> GraspPlan:
+    """One object's plan in the coupled formulation (:mod:`grasp_planner.coupled`).
+
+    The same input checks, frames and reporting as the paper formulation; the joint limits are
+    always part of the problem (``limits_enforced`` true). ``dip_geometric`` is the commanded DIP
+    where the distal link touches the object, NaN where it does not.
+
+    Raises
+    ------
+    PlanningError
+        As :func:`plan_batch`; NoGraspError when no placement has a posture inside the limits that
+        clears the object.
+    """
+    hd, cfg, mode, bounds, fs, _, s = resolved
+    c, ax, r_arr = _check_inputs(center_world, axis_world, radius)
+    if c.shape[0] != 1:
+        raise InputShapeError("the coupled formulation plans one object at a time")
+    r = float(r_arr[0])
+    alpha_obj = float(object_alpha(hd, ax, cfg.axis_plane_tolerance)[0])
+    if mode == "fixed" and not bounds[0] - 1e-12 <= alpha_obj <= bounds[1] + 1e-12:
+        raise AlphaBoundsError(
+            f"the object's axis is inclined by alpha = {math.degrees(alpha_obj):.2f} deg in the palm plane, outside "
+            f"the allowed alpha bounds [{math.degrees(bounds[0]):.2f}, {math.degrees(bounds[1]):.2f}] deg")
+    r_max = max_radius(hd)
+    if r > r_max:
+        raise InvalidRadiusError(
+            f"the radius {r:.4f} m is too large for the hand to wrap: it encloses cylinders up to r = {r_max:.4f} m "
+            f"(its {hd.reference_finger} finger, links tangent, must reach past the object's mid-plane through the axis)")
+    hdat = _hand_data(hd)
+    o = cfg.coupled
+    m = minimize_coupled(hd, fs, r, alpha_obj if mode == "fixed" else bounds, hdat.d_range, s.grid_d, s.grid_alpha,
+                         s.n_starts, o)
+    if m is None:
+        raise NoGraspError(
+            f"coupled formulation: no placement of the hand has a posture with every joint inside its limits and no "
+            f"link inside the cylinder of radius {r:.4f} m (DIP = PIP)")
+    d, alpha = m.d, m.alpha
+    sol = solve_fingers(hd, np.array([d]), np.array([alpha]), np.array([r]), o)
+    t = hd.t
+    mcp, pip = sol.mcp.tolist(), sol.pip.tolist()
+    pts = np.stack([hd.finger_fk(f, mcp[k], pip[k], pip[k]) for k, f in enumerate(LONG_FINGERS)])  # (4, 4, 3)
+    D = sol.D.T  # (4 fingers, 4 points)
+    dist = [[float(D[k, j]) - r for j in range(3)] for k in range(4)]
+    tip_clear = [float(D[k, 3]) - (r + t[3]) for k in range(4)]
+    dip_g = [pip[k] if abs(float(sol.clear[2, k])) <= cfg.contact_tolerance else math.nan for k in range(4)]
+    f = sum(dist[k][0] + dist[k][1] + dist[k][2] for k, name in enumerate(LONG_FINGERS) if name in fs)
+    R = hd.R_WH @ rotation_x(alpha_obj - alpha) if mode == "free" else hd.R_WH.copy()
+    quat = quat_from_matrix(R) if mode == "free" else hdat.quat.copy()
+    cmc = c[0] - R @ np.array([r + t[0], hdat.y_ref, d])
+    pts_w = pts @ R.T + cmc
+    joints = hdat.thumb_list[:]
+    for a, b in zip(mcp, pip, strict=True):
+        joints += (0.0, a, b, b)
+    lo = [v - cfg.limit_tolerance for v in hdat.lo_list]
+    hi = [v + cfg.limit_tolerance for v in hdat.hi_list]
+    violated = [j for j, v in enumerate(joints) if v < lo[j] or v > hi[j]]
+    reach = float(pts[hdat.kref, 3, 0]) - (r + t[0])
+    warnings = _warnings(tip_clear, violated, joints, hdat.lo_list, hdat.hi_list, mode, alpha, alpha_obj, bounds,
+                         reach, hd.reference_finger, d, hdat.d_range)
+    return _assemble(
+        d=d, alpha=alpha, objective=float(f), palm_offset=r + t[0], cmc_world=cmc, R_WH=R, orientation_xyzw=quat,
+        joints=joints, violated=violated, mcp=mcp, pip=pip, dip_geometric=dip_g, tip_clearance=tip_clear, dist=dist,
+        points_hand=pts, points_world=pts_w, limits_enforced=True, warnings=warnings, iterations=m.iterations,
+        evaluations=m.evaluations, solve_time=time.perf_counter() - t_start, radius=r, center_world=c[0],
+        axis_world=ax[0], alpha_object=alpha_obj, alpha_mode=mode, objective_fingers=fs, formulation="coupled",
     )

@@ -19,6 +19,7 @@ from grasp_common.arm_model import ArmModel, load_arm
 from grasp_common.config import ConfigError, node_parameters
 from grasp_common.hand_model import HandModel, load_hand
 
+from grasp_planner.contacts import analyse
 from grasp_planner.conversions import (
     PlanRequest,
     failure_response,
@@ -133,8 +134,16 @@ class PlannerService:
         try:
             req = parse_request(request, s.world_frame, s.known_frames, s.quaternion_tolerance)
             plan = plan_grasp(s.hand, req.center, req.axis, req.radius, alpha_mode=req.alpha_mode,
-                              fingers=req.fingers, config=s.config)
+                              fingers=req.fingers, config=s.config, formulation=req.formulation)
         except PlanningError as exc:
             return Handled(failure_response(str(exc)))
+        cfg = s.config
+        analysis = analyse(s.hand, plan, cfg.contact_tolerance, req.height, cfg.mu if req.mu is None else req.mu,
+                           cfg.friction_edges)
+        if plan.formulation == "coupled" and not analysis.feasible:  # by construction it is: never answer otherwise
+            worst = float(analysis.clearance.min()) * 1000.0
+            return Handled(failure_response(
+                f"coupled formulation: the plan found is not feasible (largest overlap {-worst:.3f} mm, limit "
+                f"violations: {', '.join(plan.limit_violations) or 'none'}); refused"))
         reach = reach_of(s.arm, plan.cmc_world)
-        return Handled(plan_response(plan, req, reach, s.refuse_unreachable), plan, req)
+        return Handled(plan_response(plan, req, reach, s.refuse_unreachable, analysis), plan, req)

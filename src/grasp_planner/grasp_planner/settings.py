@@ -17,10 +17,14 @@ from typing import Any
 from grasp_common.config import ConfigError, ParamReader, node_parameters, resolve
 from grasp_common.hand_model import LONG_FINGERS
 
+from grasp_planner.coupled import CoupledOptions
 from grasp_planner.optimizer import SolverOptions
 
 NODE_NAME = "grasp_planner"
 ALPHA_MODES = ("fixed", "free")
+FORMULATIONS = ("paper", "coupled")
+"""``paper``: the paper's chain (links tangent, DIP = PIP commanded); ``coupled``: DIP = PIP in the
+optimization, no link penetrating the object (:mod:`grasp_planner.coupled`)."""
 
 
 @dataclass(frozen=True)
@@ -41,6 +45,17 @@ class PlannerConfig:
     limit_tolerance : float
         Rad of slack before an angle counts as a limit violation.
     solver : SolverOptions
+    formulation : {"paper", "coupled"}
+        The default formulation.
+    coupled : CoupledOptions
+        The coupled formulation's solver settings.
+    mu : float
+        Default Coulomb friction coefficient of the grasp quality.
+    friction_edges : int
+        Edges of the linearized friction cones (8: part of the quality's definition).
+    contact_tolerance : float
+        A link within this distance (m) of the surface touches it; a plan is feasible when no link
+        overlaps the object by more than this.
     """
 
     hand_file: str
@@ -53,6 +68,11 @@ class PlannerConfig:
     enforce_limits: bool
     limit_tolerance: float
     solver: SolverOptions
+    formulation: str
+    coupled: CoupledOptions
+    mu: float
+    friction_edges: int
+    contact_tolerance: float
 
     @classmethod
     def from_parameters(cls, params: dict[str, Any], source: str = "parameters") -> PlannerConfig:
@@ -96,10 +116,26 @@ class PlannerConfig:
                 nm_fatol=num("solver.nm_fatol", True), chunk_points=integer("solver.chunk_points"),
                 start_table=integer("solver.start_table"), start_table_margin=num("solver.start_table_margin", True),
             )
+            coupled = CoupledOptions(
+                xtol_angle=num("solver.coupled_xtol_angle", True), xtol_interior=num("solver.coupled_xtol_interior", True),
+                xtol_d=num("solver.coupled_xtol_d", True), xtol_alpha=num("solver.coupled_xtol_alpha", True),
+                zoom_points=integer("solver.coupled_zoom_points"), max_iter=integer("solver.coupled_max_iter"),
+            )
         except ValueError as exc:
             if isinstance(exc, ConfigError):
                 raise
             raise ConfigError(f"{source}: {exc}") from None
+        formulation = str(get("formulation"))
+        if formulation not in FORMULATIONS:
+            raise ConfigError(f"{source}: parameter 'formulation' must be one of {', '.join(FORMULATIONS)}, "
+                              f"got {formulation!r}")
+        mu = num("quality.mu")
+        if not (math.isfinite(mu) and mu >= 0.0):
+            raise ConfigError(f"{source}: parameter 'quality.mu' must be a finite number >= 0, got {mu}")
+        edges = integer("quality.friction_edges")
+        if edges < 3:
+            raise ConfigError(f"{source}: parameter 'quality.friction_edges' must be >= 3, got {edges}")
+        ctol = num("contact_tolerance", True)
         enforce = get("enforce_limits")
         if not isinstance(enforce, bool):
             raise ConfigError(f"{source}: parameter 'enforce_limits' must be true or false, got {enforce!r}")
@@ -107,7 +143,8 @@ class PlannerConfig:
             hand_file=str(get("hand_file")), arm_file=str(get("arm_file")), world_frame=str(get("world_frame")),
             fingers=fingers, alpha_mode=mode, alpha_bounds=(math.radians(lo), math.radians(hi)),
             axis_plane_tolerance=math.radians(num("axis_plane_tolerance_deg")), enforce_limits=enforce,
-            limit_tolerance=math.radians(num("limit_tolerance_deg")), solver=solver,
+            limit_tolerance=math.radians(num("limit_tolerance_deg")), solver=solver, formulation=formulation,
+            coupled=coupled, mu=mu, friction_edges=edges, contact_tolerance=ctol,
         )
 
 

@@ -1,0 +1,183 @@
+"""The coupled formulation (DIP = PIP, no link inside the object, joints in limits).
+
+Reference numbers are computed here independently of the planner's solver: a dense two-level grid
+over (MCP, PIP) per finger, with the hand model's forward kinematics and
+``grasp_common.geometry.segment_axis_distance`` for the capsules' clearances.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from grasp_common.geometry import segment_axis_distance
+from grasp_common.hand_model import LONG_FINGERS, load_hand
+from grasp_planner.errors import NoGraspError, PlanningError
+from grasp_planner.planner import plan_grasp
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+HAND = load_hand()
+CENTER = np.array([-0.051, -0.257, 0.0])
+UP = np.array([0.0, 0.0, 1.0])
+CASES = {"A": 0.0224, "B": 0.0236, "C": 0.0158}
+LIM = HAND.joint_limits
+
+
+def _object_in_h(d: float, r: float, alpha: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    return np.array([r + HAND.t[0], HAND.y_ref, d]), np.array([0.0, math.cos(alpha), math.sin(alpha)])
+
+
+def _finger_grid(finger: str, d: float, r: float, mcp: np.ndarray, pip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """D_PIP + D_DIP on the grid (inf where a link is inside the object) and the three clearances."""
+    O, u = _object_in_h(d, r)
+    M, P = np.meshgrid(mcp, pip, indexing="ij")
+    pts = HAND.finger_fk(finger, M, P, P)  # (..., 4, 3)
+    dist, _, _ = segment_axis_distance(pts[..., :3, :], pts[..., 1:, :], O, u)
+    clear = dist - (r + np.asarray(HAND.t[1:4]))
+    rel = pts - O
+    radial = rel - (rel @ u)[..., None] * u
+    D = np.linalg.norm(radial, axis=-1)
+    cost = np.where(np.all(clear >= 0.0, axis=-1), D[..., 1] + D[..., 2], np.inf)
+    return cost, clear
+
+
+def reference_finger(finger: str, d: float, r: float) -> tuple[float, float, float]:
+    """(min of D_PIP + D_DIP, MCP, PIP) by a 0.5 deg grid over the limits, then grids of 0.01 deg and
+    0.0002 deg around the best point of the previous one."""
+    lo_m, hi_m = LIM["mcp"]
+    lo_p, hi_p = max(LIM["pip"][0], LIM["dip"][0]), min(LIM["pip"][1], LIM["dip"][1])
+    mcp = np.linspace(lo_m, hi_m, int(round(math.degrees(hi_m - lo_m) / 0.5)) + 1)
+    pip = np.linspace(lo_p, hi_p, int(round(math.degrees(hi_p - lo_p) / 0.5)) + 1)
+    cost, _ = _finger_grid(finger, d, r, mcp, pip)
+    i, j = np.unravel_index(np.argmin(cost), cost.shape)
+    m0, p0 = mcp[i], pip[j]
+    for width, step in ((1.2, 0.01), (0.024, 0.0002)):
+        w, h = math.radians(width / 2), math.radians(step)
+        mcp = np.clip(np.arange(m0 - w, m0 + w + h / 2, h), lo_m, hi_m)
+        pip = np.clip(np.arange(p0 - w, p0 + w + h / 2, h), lo_p, hi_p)
+        cost, _ = _finger_grid(finger, d, r, mcp, pip)
+        i, j = np.unravel_index(np.argmin(cost), cost.shape)
+        m0, p0 = mcp[i], pip[j]
+    return float(cost[i, j]), float(m0), float(p0)
+
+
+def reference_f(d: float, r: float) -> float:
+    O, u = _object_in_h(d, r)
+    total = 0.0
+    for f in LONG_FINGERS:
+        mcp0 = HAND.fingers[f].mcp
+        rel = mcp0 - O
+        total += float(np.linalg.norm(rel - (rel @ u) * u)) - r + reference_finger(f, d, r)[0] - 2.0 * r
+    return total
+
+
+def _plan(r: float, **kw: object):  # type: ignore[no-untyped-def]
+    return plan_grasp(HAND, CENTER, UP, r, formulation="coupled", alpha_mode="fixed", **kw)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_coupled_against_dense_grid(case: str) -> None:
+    r = CASES[case]
+    plan = _plan(r)
+    assert plan.formulation == "coupled" and plan.limits_enforced
+    # per finger, at the plan's d: the grid's minimum and its angles
+    total = 0.0
+    for f in LONG_FINGERS:
+        cost, mcp, pip = reference_finger(f, plan.d, r)
+        fp = plan.fingers[f]
+        assert math.degrees(fp.mcp) == pytest.approx(math.degrees(mcp), abs=0.005), f
+        assert math.degrees(fp.pip) == pytest.approx(math.degrees(pip), abs=0.005), f
+        assert fp.dip == fp.pip
+        total += fp.dist_mcp + cost - 2.0 * r
+    assert plan.objective == pytest.approx(total, abs=2e-6)
+    assert plan.objective <= total + 1e-9  # the grid's points are feasible: never below the optimum
+    # over d: the plan's d is the optimum (f is flat near it: compare values, not positions)
+    for delta in (-0.02, -0.003, 0.003, 0.02):
+        assert reference_f(plan.d + delta, r) >= plan.objective - 1e-6, delta
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_coupled_plan_touches_and_never_penetrates(case: str) -> None:
+    r = CASES[case]
+    plan = _plan(r)
+    for f in LONG_FINGERS:
+        fp = plan.fingers[f]
+        _, clear = _finger_grid(f, plan.d, r, np.array([fp.mcp]), np.array([fp.pip]))
+        c = clear.reshape(3)
+        assert np.all(c >= -1e-9), (f, c)
+        assert min(c) <= 1e-6, (f, c)  # some link touches
+        assert fp.tip_clearance >= -1e-9
+    assert not plan.limit_violations
+    paper = plan_grasp(HAND, CENTER, UP, r, formulation="paper", alpha_mode="fixed")
+    assert plan.objective >= paper.objective
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(r=st.floats(0.012, 0.040), alpha_deg=st.floats(-20.0, 20.0))
+def test_no_link_penetrates_and_f_coupled_at_least_f_paper(r: float, alpha_deg: float) -> None:
+    a = math.radians(alpha_deg)
+    # an axis inclined by alpha in the palm plane: u_H = (0, cos a, sin a), u_W = R_WH u_H
+    axis = HAND.R_WH @ np.array([0.0, math.cos(a), math.sin(a)])
+    plan = plan_grasp(HAND, CENTER, axis, r, formulation="coupled", alpha_mode="fixed")
+    assert plan.alpha == pytest.approx(a, abs=1e-9)
+    O, u = _object_in_h(plan.d, r, plan.alpha)
+    for f in LONG_FINGERS:
+        fp = plan.fingers[f]
+        pts = HAND.finger_fk(f, fp.mcp, fp.pip, fp.pip)
+        dist, _, _ = segment_axis_distance(pts[:3], pts[1:], O, u)
+        assert np.all(dist - (r + np.asarray(HAND.t[1:4])) >= -1e-9), (f, dist)
+        assert LIM["mcp"][0] - 1e-12 <= fp.mcp <= LIM["mcp"][1] + 1e-12
+        assert LIM["pip"][0] - 1e-12 <= fp.pip <= LIM["pip"][1] + 1e-12
+    paper = plan_grasp(HAND, CENTER, axis, r, formulation="paper", alpha_mode="fixed")
+    assert plan.objective >= paper.objective - 1e-9
+
+
+def test_alpha_free_coupled() -> None:
+    plan = plan_grasp(HAND, CENTER, UP, CASES["A"], formulation="coupled", alpha_mode="free")
+    fixed = _plan(CASES["A"])
+    assert plan.objective <= fixed.objective + 1e-9
+    assert plan.formulation == "coupled"
+
+
+def test_every_finger_touches_even_a_thin_rod() -> None:
+    # The issue's "radius too small for the limits" does not occur with this hand: the optimum moves
+    # the rod along the fingers until each finger, within its limits, touches it.
+    plan = _plan(0.002)
+    for f in LONG_FINGERS:
+        fp = plan.fingers[f]
+        _, clear = _finger_grid(f, plan.d, 0.002, np.array([fp.mcp]), np.array([fp.pip]))
+        assert -1e-9 <= clear.min() <= 1e-6, f
+
+
+def test_no_feasible_placement_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
+    import grasp_planner.planner as planner
+
+    monkeypatch.setattr(planner, "minimize_coupled", lambda *a, **k: None)
+    with pytest.raises(NoGraspError, match="coupled formulation: no placement"):
+        plan_grasp(HAND, CENTER, UP, 0.02, formulation="coupled", alpha_mode="fixed")
+
+
+def test_infeasible_lower_limits_are_flagged() -> None:
+    # The lower-limit posture inside the object: that finger has no feasible posture there.
+    from grasp_planner.coupled import solve_fingers
+
+    lim = dict(HAND.joint_limits)
+    lim["mcp"] = (math.radians(60.0), math.radians(85.0))
+    stiff = replace(HAND, joint_limits=lim)
+    d = float(HAND.fingers["middle"].mcp[2]) + 0.03
+    sol = solve_fingers(stiff, np.array([d]), np.array([0.0]), np.array([0.02]), _options())
+    assert not sol.ok.all()
+
+
+def _options():  # type: ignore[no-untyped-def]
+    from grasp_planner.planner import default_planner_config
+
+    return default_planner_config().coupled
+
+
+def test_unknown_formulation() -> None:
+    with pytest.raises(PlanningError, match="unknown formulation 'wrapped'"):
+        plan_grasp(HAND, CENTER, UP, 0.02, formulation="wrapped")
