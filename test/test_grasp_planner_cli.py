@@ -12,6 +12,7 @@ from typing import Any
 
 import pytest
 from grasp_common.hand_model import JOINT_NAMES, LONG_FINGERS, load_hand
+from grasp_planner.contacts import analyse
 from grasp_planner.conversions import make_request
 from grasp_planner.planner import plan_grasp
 from grasp_planner.settings import load_planner_config
@@ -68,9 +69,11 @@ def test_case_a_through_grasp_plan_equals_the_library(node: PlannerProcess) -> N
     assert d["hand_orientation_xyzw"] == ref.orientation_xyzw.tolist()
     assert (d["alpha_rad"], d["objective_m"]) == (ref.alpha, ref.objective)
     assert list(d["joints"]) == list(JOINT_NAMES) and list(d["joints"].values()) == ref.joint_positions()
-    for f in LONG_FINGERS:
+    clear = analyse(HAND, ref, CFG.contact_tolerance, 0.0, CFG.mu, CFG.friction_edges).clearance
+    for k, f in enumerate(LONG_FINGERS):
         assert d["fingers"][f] == {"tip_clearance_m": ref.fingers[f].tip_clearance,
-                                   "dip_geometric_rad": ref.fingers[f].dip_geometric}
+                                   "dip_geometric_rad": ref.fingers[f].dip_geometric,
+                                   "link_clearance_m": clear[k].tolist()}
     assert d["limit_violations"] == [] and (d["iterations"], d["evaluations"]) == (ref.iterations, ref.evaluations)
     assert d["solve_time_s"] > 0
     assert d["cmc_m"] == pytest.approx([-0.1059, -0.1483, -0.0100], abs=5e-5)  # design note, case A
@@ -144,8 +147,9 @@ def test_human_output(node: PlannerProcess) -> None:
 
 
 def test_concurrent_clients_each_get_their_own_answer(node: PlannerProcess, context: Any) -> None:
-    """8 clients x 200 requests, alternating objects: every response is its own request's plan."""
-    n_clients, n_requests = 8, 200
+    """8 clients x 50 requests, alternating objects: every response is its own request's plan (each
+    answer carries its grasp quality, a 6-D convex hull of some ms: fewer requests than before it)."""
+    n_clients, n_requests = 8, 50
     radii = (0.015, 0.02, 0.025, 0.03)
 
     def obj(k: int, i: int) -> tuple[tuple[float, float, float], float]:
@@ -203,3 +207,47 @@ def test_node_help_and_bad_parameters(tmp_path: Path) -> None:
     bad = subprocess.run([str(BIN / "grasp_planner_node"), "--ros-args", "-p", "alpha_mode:=sideways"],
                          capture_output=True, text=True, timeout=60, env=ros_environment())
     assert bad.returncode == 2 and "alpha_mode" in bad.stderr
+
+
+def test_coupled_json_local_and_service_agree(node: PlannerProcess) -> None:
+    args = [*CASE_A, "--formulation", "coupled", "--mu", "0.4", "--json"]
+    served = json_of(run_cli(*args).stdout)
+    local = json_of(run_cli(*args, "--local").stdout)
+    for d in (served, local):
+        d.pop("solve_time_s")
+    assert served == local
+    d = served
+    assert d["success"] is True and d["formulation"] == "coupled" and d["feasible"] is True
+    assert d["contacts"][0]["finger"] == "palm" and d["contacts"][0]["link"] == "palm"
+    links = {(c["finger"], c["link"]) for c in d["contacts"]}
+    for f in LONG_FINGERS:
+        assert len(d["fingers"][f]["link_clearance_m"]) == 3
+        assert min(d["fingers"][f]["link_clearance_m"]) >= -1e-9
+        assert any((f, link) in links for link in ("proximal", "middle", "distal"))
+    for c in d["contacts"]:
+        assert math.isclose(math.hypot(*c["normal"]), 1.0, abs_tol=1e-12)
+    q = d["quality"]
+    assert q["mu"] == 0.4 and q["torque_scale_m"] == CASE_A_RADIUS and q["force_closure"] is True
+    assert q["epsilon"] > 0.0 and q["volume"] > 0.0
+    paper = json_of(run_cli(*CASE_A, "--json", "--local").stdout)
+    assert paper["formulation"] == "paper" and paper["feasible"] is False  # its fingertips overlap the object
+    assert min(paper["fingers"]["index"]["link_clearance_m"]) < -0.005
+
+
+@pytest.mark.parametrize("extra, message", [(["--mu", "-0.5"], "mu"), (["--mu", "nan"], "mu")])
+def test_bad_mu_is_refused_by_the_planner(node: PlannerProcess, extra: list[str], message: str) -> None:
+    for where in ([], ["--local"]):
+        res = run_cli(*CASE_A, *extra, "--json", *where)
+        assert res.returncode == 1, res.stderr
+        d = json_of(res.stdout)
+        assert d["success"] is False and message in d["message"]
+
+
+def test_unknown_formulation_in_a_request_is_refused() -> None:
+    from grasp_planner.conversions import response_to_dict
+    from grasp_planner.service import PlannerService
+
+    service = PlannerService.from_defaults()
+    d = response_to_dict(service.handle(make_request(CASE_A_CENTER, CASE_A_RADIUS, formulation="wrapped")).response)
+    assert d["success"] is False and "unknown formulation 'wrapped'" in d["message"]
+    assert response_to_dict(service.handle(make_request(CASE_A_CENTER, CASE_A_RADIUS)).response)["success"] is True

@@ -32,12 +32,12 @@ def _object_in_h(d: float, r: float, alpha: float = 0.0) -> tuple[np.ndarray, np
 
 def _finger_grid(finger: str, d: float, r: float, mcp: np.ndarray, pip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """D_PIP + D_DIP on the grid (inf where a link is inside the object) and the three clearances."""
-    O, u = _object_in_h(d, r)
+    axis_point, u = _object_in_h(d, r)
     M, P = np.meshgrid(mcp, pip, indexing="ij")
     pts = HAND.finger_fk(finger, M, P, P)  # (..., 4, 3)
-    dist, _, _ = segment_axis_distance(pts[..., :3, :], pts[..., 1:, :], O, u)
+    dist, _, _ = segment_axis_distance(pts[..., :3, :], pts[..., 1:, :], axis_point, u)
     clear = dist - (r + np.asarray(HAND.t[1:4]))
-    rel = pts - O
+    rel = pts - axis_point
     radial = rel - (rel @ u)[..., None] * u
     D = np.linalg.norm(radial, axis=-1)
     cost = np.where(np.all(clear >= 0.0, axis=-1), D[..., 1] + D[..., 2], np.inf)
@@ -65,11 +65,11 @@ def reference_finger(finger: str, d: float, r: float) -> tuple[float, float, flo
 
 
 def reference_f(d: float, r: float) -> float:
-    O, u = _object_in_h(d, r)
+    axis_point, u = _object_in_h(d, r)
     total = 0.0
     for f in LONG_FINGERS:
         mcp0 = HAND.fingers[f].mcp
-        rel = mcp0 - O
+        rel = mcp0 - axis_point
         total += float(np.linalg.norm(rel - (rel @ u) * u)) - r + reference_finger(f, d, r)[0] - 2.0 * r
     return total
 
@@ -123,11 +123,11 @@ def test_no_link_penetrates_and_f_coupled_at_least_f_paper(r: float, alpha_deg: 
     axis = HAND.R_WH @ np.array([0.0, math.cos(a), math.sin(a)])
     plan = plan_grasp(HAND, CENTER, axis, r, formulation="coupled", alpha_mode="fixed")
     assert plan.alpha == pytest.approx(a, abs=1e-9)
-    O, u = _object_in_h(plan.d, r, plan.alpha)
+    axis_point, u = _object_in_h(plan.d, r, plan.alpha)
     for f in LONG_FINGERS:
         fp = plan.fingers[f]
         pts = HAND.finger_fk(f, fp.mcp, fp.pip, fp.pip)
-        dist, _, _ = segment_axis_distance(pts[:3], pts[1:], O, u)
+        dist, _, _ = segment_axis_distance(pts[:3], pts[1:], axis_point, u)
         assert np.all(dist - (r + np.asarray(HAND.t[1:4])) >= -1e-9), (f, dist)
         assert LIM["mcp"][0] - 1e-12 <= fp.mcp <= LIM["mcp"][1] + 1e-12
         assert LIM["pip"][0] - 1e-12 <= fp.pip <= LIM["pip"][1] + 1e-12
@@ -181,3 +181,28 @@ def _options():  # type: ignore[no-untyped-def]
 def test_unknown_formulation() -> None:
     with pytest.raises(PlanningError, match="unknown formulation 'wrapped'"):
         plan_grasp(HAND, CENTER, UP, 0.02, formulation="wrapped")
+
+
+def test_markers_show_contacts_and_normals() -> None:
+    from builtin_interfaces.msg import Time
+    from grasp_planner.contacts import plan_contacts
+    from grasp_planner.markers import plan_markers
+    from grasp_planner.service import ServiceSettings, default_parameters
+
+    style = ServiceSettings.from_parameters(default_parameters()).markers
+    plan = _plan(CASES["A"])
+    contacts = plan_contacts(HAND, plan, 1e-4)
+    arr = plan_markers(plan, "world", Time(), style, contacts=[(c.point, c.normal) for c in contacts])
+    spheres = [m for m in arr.markers if m.ns == "contacts"]
+    arrows = [m for m in arr.markers if m.ns == "normals"]
+    assert len(spheres) == 1 and len(spheres[0].points) == len(contacts) == 9
+    assert len(arrows) == 9
+    for a, c in zip(arrows, contacts, strict=True):
+        p0, p1 = (np.array([p.x, p.y, p.z]) for p in a.points)
+        assert np.allclose(p0, c.point)
+        assert np.allclose((p1 - p0) / np.linalg.norm(p1 - p0), c.normal)
+        # the normal points out of the object: away from the axis
+        rel = p0 - plan.center_world
+        radial = rel - (rel @ plan.axis_world) * plan.axis_world
+        assert np.linalg.norm(radial) == pytest.approx(plan.radius, abs=1e-12)
+        assert np.allclose(radial / plan.radius, c.normal)

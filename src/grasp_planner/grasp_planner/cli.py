@@ -131,7 +131,7 @@ def format_table(result: dict[str, Any]) -> str:
         for c in result["contacts"]:
             px, py, pz = c["point_m"]
             nx, ny, nz = c["normal"]
-            lines.append(f"  {c['finger']:<7} {c['link']:<9} ({_mm(px, '.2f')}, {_mm(py, '.2f')}, {_mm(pz, '.2f')})  "
+            lines.append(f"  - {c['finger']:<7} {c['link']:<9} ({_mm(px, '.2f')}, {_mm(py, '.2f')}, {_mm(pz, '.2f')})  "
                          f"n ({nx:.3f}, {ny:.3f}, {nz:.3f})")
         q = result["quality"]
         lines.append(f"quality (mu {q['mu']:g}, torque scale {_mm(q['torque_scale_m'], '.1f')} mm): epsilon "

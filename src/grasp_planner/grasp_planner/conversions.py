@@ -300,9 +300,9 @@ def plan_response(plan: GraspPlan, request: PlanRequest, reach: Reach, refuse_un
             message = f"the arm cannot reach the planned CMC: {why}; {summary}"
     quality = GraspQuality()
     if analysis is not None:
-        q = analysis.quality
-        quality = GraspQuality(mu=q.mu, torque_scale=q.torque_scale, epsilon=q.epsilon, volume=q.volume,
-                               force_closure=q.force_closure)
+        aq = analysis.quality
+        quality = GraspQuality(mu=aq.mu, torque_scale=aq.torque_scale, epsilon=aq.epsilon, volume=aq.volume,
+                               force_closure=aq.force_closure)
     return PlanGrasp.Response(
         success=reach.reachable or not refuse_unreachable, message=message, cmc_pose=pose, joint_state=joints, alpha=plan.alpha,
         objective=plan.objective, palm_offset=plan.palm_offset, axis_distance=plan.d, fingers=fingers,

@@ -227,9 +227,11 @@ def _last_feasible(fn: Callable[[Array], Array], lo: Array, hi: Array, f_lo: Arr
     return lo
 
 
-def _first_boundary(fn: Callable[[Array], Array], lo: Array, hi: Array, f_lo: Array, lipschitz: float, tol: float,
+def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, hi: Array, f_lo: Array, lipschitz: float, tol: float,
                     max_iter: int) -> Array:
     """The end x of the feasible interval ``[lo, x]`` of ``fn >= 0`` (``fn(lo) >= 0``), within ``tol``.
+
+    ``fn(x, i)`` evaluates the problems of indices ``i`` at ``x``.
 
     ``fn`` changes by at most ``lipschitz`` per unit of x (a bound: it is a clearance of links
     turning about a joint), so ``fn(x) / lipschitz`` is a step that cannot cross the boundary: the
@@ -270,7 +272,10 @@ def _first_boundary(fn: Callable[[Array], Array], lo: Array, hi: Array, f_lo: Ar
     out = np.where(np.isnan(out) & ~bracketed, x, out)  # iterations exhausted: the last safe point
     bi = np.nonzero(bracketed)[0]
     if bi.size:
-        out[bi] = _last_feasible(lambda v, i=bi: fn(v, i), b_lo[bi], b_hi[bi], bf_lo[bi], bf_hi[bi], tol, max_iter)
+        def sub(v: Array, i: NDArray[np.intp] = bi) -> Array:
+            return fn(v, i)
+
+        out[bi] = _last_feasible(sub, b_lo[bi], b_hi[bi], bf_lo[bi], bf_hi[bi], tol, max_iter)
     return out
 
 
@@ -305,8 +310,11 @@ def _pip_star(h: _Hand, P: _Problems, mcp: Array, o: CoupledOptions) -> tuple[Ar
     if need.size:
         Q = _subset(P, need)
         m_ = mcp[need]
-        pmax[need] = _first_boundary(lambda x, i: _distal_clear(h, _subset(Q, i), m_[i], x), lo[need], hi[need],
-                                     c_lo[need], h.a[1] + 2.0 * h.a[2], o.xtol_angle, o.max_iter)
+        def clear_p(x: Array, i: NDArray[np.intp]) -> Array:
+            return _distal_clear(h, _subset(Q, i), m_[i], x)
+
+        pmax[need] = _first_boundary(clear_p, lo[need], hi[need], c_lo[need], h.a[1] + 2.0 * h.a[2], o.xtol_angle,
+                                     o.max_iter)
     # D_DIP falls toward the bound? Else its (unimodal) minimum lies inside: golden-section search.
     back = pmax - _BACK_STEP * (phi - plo)
     d_at, d_back = _dip_distance(h, P, mcp, pmax), _dip_distance(h, P, mcp, back)
@@ -354,8 +362,10 @@ def solve_fingers(hand: HandModel, d: Array, alpha: Array, r: Array, o: CoupledO
     need = np.nonzero(ok)[0]
     if need.size:
         Q = _subset(P, need)
-        mmax[need] = _first_boundary(lambda x, i: _mcp_clear(h, _subset(Q, i), x), lo[need], hi[need], c_lo[need],
-                                     sum(h.a), o.xtol_angle, o.max_iter)
+        def clear_m(x: Array, i: NDArray[np.intp]) -> Array:
+            return _mcp_clear(h, _subset(Q, i), x)
+
+        mmax[need] = _first_boundary(clear_m, lo[need], hi[need], c_lo[need], sum(h.a), o.xtol_angle, o.max_iter)
     # The cost still falls when the MCP moves back from its bound: golden-section search below it.
     back = mmax - _BACK_STEP * (mhi - mlo)
     at, behind = _cost(h, P, mmax, o), _cost(h, P, back, o)
@@ -443,8 +453,12 @@ def minimize_coupled(hand: HandModel, fingers: tuple[str, ...], r: float, alpha:
 
     ``alpha`` a number: alpha fixed; a pair ``(lo, hi)``: alpha free within it.
     """
-    free = isinstance(alpha, tuple)
-    a_lo, a_hi = (alpha if free else (alpha, alpha))  # type: ignore[misc]
+    if isinstance(alpha, tuple):
+        a_lo, a_hi = float(alpha[0]), float(alpha[1])
+        free = True
+    else:
+        a_lo = a_hi = float(alpha)
+        free = False
     n_a = grid_alpha if free and a_hi > a_lo else 1
     dg = np.linspace(d_range[0], d_range[1], grid_d)
     ag = np.linspace(a_lo, a_hi, n_a) if n_a > 1 else np.array([float(a_lo)])

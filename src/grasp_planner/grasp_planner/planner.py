@@ -37,6 +37,7 @@ from grasp_common.geometry import quat_from_matrix, rotation_x
 from grasp_common.hand_model import JOINT_NAMES, JOINTS, LONG_FINGERS, HandModel, load_hand
 from numpy.typing import ArrayLike, NDArray
 
+from grasp_planner.coupled import minimize_coupled, solve_fingers
 from grasp_planner.errors import (
     AlphaBoundsError,
     AxisOrientationError,
@@ -47,7 +48,6 @@ from grasp_planner.errors import (
     PlanningError,
     ZeroAxisError,
 )
-from grasp_planner.coupled import minimize_coupled, solve_fingers
 from grasp_planner.objective import Objective, check_fingers
 from grasp_planner.optimizer import (
     Minimum,
