@@ -15,8 +15,11 @@ the exit code is 1 otherwise).
 Figures: time per plan (median, p90) for alpha fixed and alpha free, single calls
 (``plan_grasp``) and a batch (``plan_batch``), and the speed-up over the straightforward version.
 Targets (issue 3): alpha fixed <= 1 ms median, alpha free <= 5 ms, batch >= 5,000 plans/s with
-alpha fixed, >= 20x faster than the straightforward implementation (the literal port). Wall-clock
-figures depend on the machine and its load; the ratios are what compare.
+alpha fixed, >= 20x faster than the straightforward implementation (the literal port). Issue 12
+adds the coupled formulation (alpha fixed, single plans: target <= 5 ms median) and the grasp
+quality of a plan's contacts (``grasp_planner.contacts.analyse``: clearances, contacts and the
+Ferrari-Canny hull; target <= 10 ms median). Wall-clock figures depend on the machine and its
+load; the ratios are what compare.
 
 Run: ``.venv/bin/python bench/bench_planner.py [--quick] [--objects N] [--batch N] [--seed S]``.
 """
@@ -31,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from grasp_common.hand_model import HandModel, load_hand
+from grasp_planner.contacts import analyse
 from grasp_planner.planner import plan_batch, plan_grasp
 from grasp_planner.settings import load_planner_config
 from scipy.optimize import minimize
@@ -191,6 +195,19 @@ def run(n_single: int, n_batch: int, n_ref: int, batch_reps: int, seed: int) -> 
             row.speedup = refs[0].median_ms / row.median_ms
             row.speedup_math = refs[1].median_ms / row.median_ms
         rows += [single, batch, *refs]
+    # The coupled formulation (alpha fixed) and the quality of its plans' contacts.
+    n_c = max(3, n_single // 10)
+    plan_grasp(hand, C[0], A[0], R[0], alpha_mode="fixed", formulation="coupled")
+    tc, tq = [], []
+    for i in range(n_c):
+        t0 = time.perf_counter()
+        p = plan_grasp(hand, C[i], A[i], R[i], alpha_mode="fixed", formulation="coupled")
+        t1 = time.perf_counter()
+        analyse(hand, p, cfg.contact_tolerance, 0.0, cfg.mu, cfg.friction_edges)
+        tq.append(time.perf_counter() - t1)
+        tc.append(t1 - t0)
+    rows.append(Row("coupled, alpha fixed, single", "vectorized (plan_grasp, formulation coupled)", np.array(tc)))
+    rows.append(Row("quality of a coupled plan", "grasp_planner.contacts.analyse (9 contacts, 8 edges)", np.array(tq)))
     return rows, agree
 
 
@@ -214,12 +231,16 @@ def targets(rows: list[Row]) -> str:
     by = {(r.case.split(",")[0], r.impl.split()[0], "batch" in r.case): r for r in rows if r.impl.startswith("vector")}
     fs, ff = by[("alpha fixed", "vectorized", False)], by[("alpha free", "vectorized", False)]
     fb, fbf = by[("alpha fixed", "vectorized", True)], by[("alpha free", "vectorized", True)]
+    coupled = next(r for r in rows if r.case == "coupled, alpha fixed, single")
+    quality = next(r for r in rows if r.case.startswith("quality"))
     sp = [fs.speedup or 0.0, ff.speedup or 0.0, fb.speedup or 0.0, fbf.speedup or 0.0]
     sm = [fs.speedup_math or 0.0, ff.speedup_math or 0.0, fb.speedup_math or 0.0, fbf.speedup_math or 0.0]
     checks = [
         (f"alpha fixed single median {fs.median_ms:.3f} ms <= 1 ms", fs.median_ms <= 1.0),
         (f"alpha free single median {ff.median_ms:.3f} ms <= 5 ms", ff.median_ms <= 5.0),
         (f"alpha fixed batch {1e3 / fb.median_ms:,.0f} plans/s >= 5,000", 1e3 / fb.median_ms >= 5000.0),
+        (f"coupled, alpha fixed, single median {coupled.median_ms:.3f} ms <= 5 ms", coupled.median_ms <= 5.0),
+        (f"quality of a plan's contacts median {quality.median_ms:.3f} ms <= 10 ms", quality.median_ms <= 10.0),
         ("speed-up >= 20x over the straightforward implementation (the literal numpy port), single and batch "
          f"(fixed {sp[0]:.1f}x / {sp[2]:.0f}x, free {sp[1]:.0f}x / {sp[3]:.0f}x)", min(sp) >= 20.0),
     ]

@@ -1,0 +1,67 @@
+"""Trials with the coupled formulation: the fingers stop where the plan says (real nodes, lockstep).
+
+The builtin simulation engine (today's only one) with the trial's default gains: every finger joint
+within 1 deg of its plan for cases A, B and C; with the hand's kp halved or doubled, within 2 deg
+(the plan, not the gains, decides the grasp). The paper formulation's trial says its hand stopped
+short of the plan.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+from grasp_trial.cli import main
+
+pytestmark = pytest.mark.xdist_group("wall_clock")  # whole trials: with the heaviest tests
+
+GAINS = {"mcp": 3.0, "pip": 3.0, "abd": 3.0}  # config/dlr_hand_driver.yaml, gains.*.kp
+
+
+def _trial(out: Path, case: str, *extra: str) -> dict[str, Any]:
+    code = main(["--case", case, "--formulation", "coupled", "--output", str(out), "--quiet", "--no-plots", *extra])
+    report = json.loads((out / "report.json").read_text())
+    assert code == 0, report.get("message")
+    return report
+
+
+@pytest.mark.parametrize("case", ["A", "B", "C"])
+def test_coupled_grasp_is_reached_as_planned(case: str, tmp_path: Path) -> None:
+    report = _trial(tmp_path, case)
+    g = report["grasp"]
+    assert g["formulation"] == "coupled" and g["feasible"] is True
+    assert g["largest_difference_deg"] <= 1.0, g
+    assert g["status"] == "reached as planned"
+    assert not any("short of its plan" in w for w in report["warnings"])
+    assert report["plan"]["limit_violations"] == [] and not report["hand"]["clamped_joints"]
+    # every finger touches the object with the links the plan says, and the grasp holds
+    planned = set(g["planned_contacts"]) - {"palm"}
+    reached = set(g["reached_contacts"]) - {"palm"}
+    assert planned and planned <= reached, (planned, reached)
+    assert "palm" in g["reached_contacts"]
+    assert g["planned_quality"]["force_closure"] and g["reached_quality"]["force_closure"]
+    assert g["reached_quality"]["mu"] == g["planned_quality"]["mu"]
+
+
+@pytest.mark.parametrize("factor", [0.5, 2.0])
+def test_coupled_grasp_does_not_depend_on_the_gains(factor: float, tmp_path: Path) -> None:
+    args = ["--ros-args"]
+    for joint, kp in GAINS.items():
+        args += ["-p", f"dlr_hand_driver:gains.{joint}.kp:={kp * factor}"]
+    report = _trial(tmp_path, "A", *args)
+    assert report["grasp"]["largest_difference_deg"] <= 2.0, report["grasp"]
+
+
+def test_paper_formulation_stops_short_and_says_so(tmp_path: Path) -> None:
+    code = main(["--case", "A", "--formulation", "paper", "--output", str(tmp_path), "--quiet", "--no-plots"])
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert code == 0, report.get("message")
+    g = report["grasp"]
+    assert g["formulation"] == "paper" and g["feasible"] is False
+    assert g["status"] == "stopped short of the plan" and g["largest_difference_deg"] > 2.0
+    warning = next(w for w in report["warnings"] if "short of its plan" in w)
+    assert "index_mcp" in warning and "deg" in warning
+    assert "distal" not in " ".join(g["planned_contacts"])  # the paper's distal links overlap the object
+    assert any(c.endswith("_distal") for c in g["reached_contacts"])  # ... and are what the fingers stop on
