@@ -39,6 +39,17 @@ trial_executive:
     phase_timeout_factor: 10.0       # a motion phase fails after factor x its sim duration in wall time
     phase_timeout_min: 20.0          # ... but never sooner than this, wall s
     command_gap_warning: 0.010       # s: a longer pause in a driver's commands during the motion is a report warning
+    # A feasible plan (the coupled formulation: links on the object's surface, none inside) is commanded
+    # this far past its MCP, PIP and DIP angles (within the limits): the links then press on the object
+    # where the plan puts them (commanded exactly, the fingers stop in the PD's friction dead band, about
+    # 0.2 deg and 0.3-0.4 mm short, without force). More than the hand driver's stall.error (2 deg), so
+    # that the driver ends the goal as stopped on contact. A plan with links inside the object (paper)
+    # is commanded as planned.
+    grasp_squeeze_deg: 3.0
+    grasp_contact_window: 0.1        # s: the report's reached contacts are the links touching in any contact sample of
+                                     # the last 0.1 s before the grasp's result (the stream runs at the backend's contact_rate)
+    grasp_tolerance_deg: 1.0         # deg: the report's grasp is "reached as planned" when every |planned - reached|
+                                     # finger joint angle is within this, else "stopped short of the plan" (a warning)
     progress_period: 0.25            # s of trial time between progress lines
     home_tolerance: 0.002            # m: farther than this from the trial's start point, the arm is first moved there
     home_duration: 2.0               # s for that preliminary move

@@ -131,7 +131,7 @@ def test_report_from_synthetic_trial() -> None:
     assert max(report["hand_tracking_max_error_deg"].values()) == pytest.approx(0.0, abs=1e-9)
     assert any("penetrate" in w for w in report["warnings"])
     md = render_markdown(report)
-    assert "| MCP planned |" in md and "| MCP paper Table I |" in md and "SUCCESS" in md
+    assert "| MCP planned |" in md and "| MCP paper Table I, predicted |" in md and "SUCCESS" in md
     assert json.loads(report_json(report))["status"] == "success"
 
 

@@ -44,7 +44,8 @@ def load_trial_data(path: str | os.PathLike[str]) -> TrialData:
         for t_ns, msg in rec.messages(contact_topic):
             if msg.contacts:
                 contacts.append(((t_ns - origin) / NS, [{"finger": c.finger, "link": c.link, "joint": c.joint,
-                                              "normal_force": c.normal_force} for c in msg.contacts]))
+                                              "normal_force": c.normal_force,
+                                              "point": [c.point.x, c.point.y, c.point.z]} for c in msg.contacts]))
     command_times = {name: np.array([(stamp_to_ns(m.header.stamp) - origin) / NS for _, m in rec.messages(t)])
                      for name, t in command_topics.items()}
     return TrialData(events=events, command_times=command_times,

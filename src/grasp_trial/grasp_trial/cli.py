@@ -11,6 +11,7 @@ printed), 2 on usage or configuration errors.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime as _dt
 import math
 import os
@@ -57,6 +58,9 @@ def _parser() -> argparse.ArgumentParser:
                         "sees nor disturbs other graphs; scripts/trial sets it for simulated runs")
     p.add_argument("--params-file", action="append", default=[], metavar="FILE",
                    help="a ROS parameter file for the trial's nodes (sections by node name, /** for all); repeatable")
+    p.add_argument("--formulation", choices=("paper", "coupled"), default=None,
+                   help="the planner's formulation: paper (the paper's chain) or coupled (DIP = PIP, no link inside "
+                        "the object); default: the trial file's planner.formulation, else the planner's")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("-q", "--quiet", action="store_true", help="only the report: no progress lines, node logs from warnings up")
     return p
@@ -76,13 +80,19 @@ def write_report(recording: Path, output: Path, *, plots: bool = True, quiet: bo
     """Build the report from a recording; write report.json, report.md and the plots into ``output``."""
     from grasp_common.arm_model import load_arm
     from grasp_common.hand_model import load_hand
+    from grasp_planner.settings import load_planner_config
 
     from grasp_trial.analysis import load_trial_data
     from grasp_trial.report import build_report, render_markdown, report_json
 
     arm = load_arm()
     data = load_trial_data(recording)
-    report = build_report(data, arm, node_parameters("trial.yaml", "trial_executive")["command_gap_warning"])
+    settings = node_parameters("trial.yaml", "trial_executive")
+    planner = load_planner_config()
+    report = build_report(data, arm, settings["command_gap_warning"],
+                          {"tolerance_deg": settings["grasp_tolerance_deg"],
+                           "contact_tolerance": planner.contact_tolerance, "friction_edges": planner.friction_edges,
+                           "contact_window": settings["grasp_contact_window"]})
     output.mkdir(parents=True, exist_ok=True)
     files = []
     if plots:
@@ -112,6 +122,8 @@ def _run(args: argparse.Namespace, ros_args: list[str]) -> int:
     from grasp_trial.recording import Recorder
 
     trial = load_trial(args.trial if args.trial else case_path(args.case or "A"))
+    if args.formulation:
+        trial = dataclasses.replace(trial, formulation=args.formulation)
     mode = "hardware" if args.hardware else ("realtime" if args.realtime else "lockstep")
     node_args = parse_node_args(ros_args, args.params_file)  # checked before any node starts (ConfigError: exit 2)
     check_parameters(node_args, node_parameter_defaults([*node_names(mode), "trial_executive"]))

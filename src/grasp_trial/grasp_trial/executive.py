@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 from grasp_common.arm_model import ArmModel
+from grasp_common.hand_model import load_hand
 from grasp_common.ros import ThreadSafeActionClient, declare_from_yaml, ns_to_stamp
 from grasp_planner.conversions import make_request, quaternion_from_axis, response_to_dict
 from rcl_interfaces.srv import SetParameters
@@ -33,6 +34,7 @@ from std_msgs.msg import String
 
 from grasp_interfaces.action import Grasp, Reach
 from grasp_interfaces.srv import PlanGrasp, SetObject
+from grasp_trial.grasp_judge import grasp_targets
 from grasp_trial.recording import Recorder, message_class
 from grasp_trial.trial_config import TrialConfig
 
@@ -107,6 +109,7 @@ class TrialExecutive(Node):
                  paused_start: bool = False, **kwargs: Any) -> None:
         super().__init__("trial_executive", **kwargs)
         self.p = declare_from_yaml(self, "trial.yaml", node_name="trial_executive")
+        self.hand = load_hand()
         self.trial = trial
         self.arm = arm
         self.recorder = recorder
@@ -293,7 +296,8 @@ class TrialExecutive(Node):
         # -- plan
         self._enter("plan", wall_timeout=self.p["plan_timeout"])
         req = make_request(tr.object_position, tr.radius, axis=tr.object_axis, frame_id=self.p["world_frame"],
-                           alpha_mode=tr.alpha_mode, fingers=list(tr.fingers), height=tr.height)
+                           alpha_mode=tr.alpha_mode, fingers=list(tr.fingers), height=tr.height,
+                           formulation=tr.formulation)
         plan_resp = await self.plan_client.call_async(req)
         plan = response_to_dict(plan_resp)
         self.event("plan", **plan)
@@ -343,8 +347,10 @@ class TrialExecutive(Node):
         self.event("reach_goal", start_ns=start_ns, start_s=start_ns / NS, duration_s=tr.reach_duration, settle_s=tr.settle_time,
                    target=cmc.tolist(), start_cmc=(start_cmc_now if start_cmc_now is not None else start_cmc).tolist())
         grasp_goal = Grasp.Goal(duration=tr.grasp_duration, clamp_to_limits=tr.clamp_to_limits)
-        grasp_goal.target.name = list(plan["joints"].keys())
-        grasp_goal.target.position = [float(v) for v in plan["joints"].values()]
+        targets = grasp_targets(plan["joints"], bool(plan.get("feasible")), math.radians(self.p["grasp_squeeze_deg"]),
+                                {n: self.hand.limits_of(n) for n in plan["joints"]})
+        grasp_goal.target.name = list(targets.keys())
+        grasp_goal.target.position = [float(v) for v in targets.values()]
         grasp_handle = None
         grasp_start_ns = 0
         last_fb: dict[str, Any] = {}

@@ -22,16 +22,38 @@ from grasp_planner.quality import grasp_quality
 
 from grasp_trial.trial_config import FINGER_ORDER
 
+
+def grasp_targets(joints: dict[str, float], feasible: bool, squeeze: float,
+                  limits: dict[str, tuple[float, float]]) -> dict[str, float]:
+    """The hand's joint targets for a plan: its joints, and for a feasible plan (links on the surface,
+    none inside) each long finger's MCP, PIP and DIP ``squeeze`` rad further (within the joint
+    limits), so that the links press on the object where the plan puts them instead of stopping in
+    the friction dead band just short of it. ``limits``: per joint name (rad)."""
+    if not feasible or squeeze <= 0.0:
+        return dict(joints)
+    out = dict(joints)
+    for f in FINGER_ORDER:
+        for j in ("mcp", "pip", "dip"):
+            name = f"{f}_{j}"
+            if name in out:
+                lo, hi = limits[name]
+                out[name] = min(max(out[name] + squeeze, lo), hi) if lo <= out[name] <= hi else out[name]
+    return out
+
+
 REACHED = "reached as planned"
 SHORT = "stopped short of the plan"
 
 
-def _last_contacts(contacts: list[tuple[float, list[dict[str, Any]]]], t_end: float) -> list[dict[str, Any]]:
-    last: list[dict[str, Any]] = []
+def _final_contacts(contacts: list[tuple[float, list[dict[str, Any]]]], t_end: float,
+                    window: float) -> list[dict[str, Any]]:
+    """Every link in contact in a sample of the last ``window`` s up to ``t_end`` (its latest sample)."""
+    by_link: dict[tuple[str, str], dict[str, Any]] = {}
     for t, cs in contacts:
-        if t <= t_end:
-            last = cs
-    return last
+        if t_end - window <= t <= t_end:
+            for c in cs:
+                by_link[(str(c["finger"]), str(c["link"]))] = c
+    return list(by_link.values())
 
 
 def _quality(points: list[list[float]], normals: list[list[float]], center: np.ndarray, axis: np.ndarray,
@@ -44,7 +66,8 @@ def _quality(points: list[list[float]], normals: list[list[float]], center: np.n
 
 def grasp_section(plan: dict[str, Any], trial: dict[str, Any], fingers: dict[str, Any],
                   contacts: list[tuple[float, list[dict[str, Any]]]], t_end: float, cmc_error_m: float | None,
-                  tolerance_deg: float, contact_tolerance: float, n_edges: int) -> tuple[dict[str, Any], list[str]]:
+                  tolerance_deg: float, contact_tolerance: float, n_edges: int,
+                  window: float) -> tuple[dict[str, Any], list[str]]:
     """The report's ``grasp`` section and its warnings.
 
     Parameters
@@ -55,6 +78,7 @@ def grasp_section(plan: dict[str, Any], trial: dict[str, Any], fingers: dict[str
     t_end : the grasp's end, s; cmc_error_m : reached minus planned CMC in the arm's plane (None: unknown)
     tolerance_deg : largest |planned - reached| of a grasp "reached as planned"
     contact_tolerance : m; n_edges : friction cone edges
+    window : s: the reached contacts are the links in contact in any sample of the last ``window`` s
     """
     center = np.asarray(trial.get("object_position", [0.0, 0.0, 0.0]), dtype=float)
     axis = np.asarray(trial.get("object_axis", [0.0, 0.0, 1.0]), dtype=float)
@@ -72,7 +96,7 @@ def grasp_section(plan: dict[str, Any], trial: dict[str, Any], fingers: dict[str
         | {"contacts": len(planned)},
     }
     warnings: list[str] = []
-    last = _last_contacts(contacts, t_end) if math.isfinite(t_end) else []
+    last = _final_contacts(contacts, t_end, window) if math.isfinite(t_end) else []
     reached_names: list[str] = []
     points: list[list[float]] = []
     normals: list[list[float]] = []

@@ -18,6 +18,7 @@ from grasp_common.hand_model import JOINT_NAMES
 from grasp_common.timelaw import PolynomialTrajectory
 from numpy.typing import NDArray
 
+from grasp_trial.grasp_judge import grasp_section, render_grasp
 from grasp_trial.trial_config import FINGER_ORDER
 
 Array = NDArray[np.float64]
@@ -171,12 +172,14 @@ def command_gaps(times: Array, start: float, end: float) -> dict[str, float | in
     return {"commands": int(t.size), "max_gap_ms": float(1e3 * gaps.max()), "median_gap_ms": float(1e3 * np.median(gaps))}
 
 
-def build_report(data: TrialData, arm: ArmModel, command_gap_warning: float = 0.01) -> dict[str, Any]:
+def build_report(data: TrialData, arm: ArmModel, command_gap_warning: float = 0.01,
+                 judge: dict[str, float] | None = None) -> dict[str, Any]:
     """The report as a JSON-ready dict.
 
     ``command_gap_warning`` (s): a longer pause in a driver's commands during the motion gets a
     warning (the controller was not running as designed: real time on a machine that did not
-    keep up).
+    keep up). ``judge``: ``tolerance_deg``, ``contact_tolerance`` (m), ``friction_edges`` and ``contact_window`` (s) of the
+    report's ``grasp`` section (:mod:`grasp_trial.grasp_judge`); None leaves it out.
     """
     ev = data.events
     trial = ev.get("trial", {})
@@ -284,6 +287,13 @@ def build_report(data: TrialData, arm: ArmModel, command_gap_warning: float = 0.
                                       "the fingers stop on contact, so reached angles differ from planned ones")
             break
     report["paper_reference"] = (trial.get("config", {}) or {}).get("paper_reference", {})
+    if plan and judge is not None and plan.get("contacts") is not None:
+        section, grasp_warnings = grasp_section(
+            plan, trial.get("config", {}) or {}, report["fingers"], data.contacts, trial_end(data),
+            report["cmc"]["error_mm"] / 1e3 if "cmc" in report else None, float(judge["tolerance_deg"]),
+            float(judge["contact_tolerance"]), int(judge["friction_edges"]), float(judge["contact_window"]))
+        report["grasp"] = section
+        report["warnings"] += grasp_warnings
     report["warnings"] = list(dict.fromkeys(report["warnings"]))
     return report
 
@@ -333,13 +343,17 @@ def render_markdown(report: dict[str, Any]) -> str:
                 if all(kind in fingers[f] for f in FINGER_ORDER):
                     lines.append(f"| {j.upper()} {label} | " + " | ".join(_fmt(fingers[f][kind][j]) for f in FINGER_ORDER) + " |")
             if f"{j}_deg" in ref:
-                lines.append(f"| {j.upper()} paper Table I | " + " | ".join(_fmt(v) for v in ref[f"{j}_deg"]) + " |")
+                lines.append(f"| {j.upper()} paper Table I, predicted | " + " | ".join(_fmt(v) for v in ref[f"{j}_deg"]) + " |")
+            if f"measured_{j}_deg" in ref:
+                lines.append(f"| {j.upper()} paper Table I, measured on the robot | "
+                             + " | ".join(_fmt(v) for v in ref[f"measured_{j}_deg"]) + " |")
         if all("tip_clearance_mm" in fingers[f] for f in FINGER_ORDER):
             lines.append("| planned tip clearance (mm) | " + " | ".join(_fmt(fingers[f]["tip_clearance_mm"]) for f in FINGER_ORDER) + " |")
         if all("stopped_on_contact" in fingers[f] for f in FINGER_ORDER):
             lines.append("| stopped on contact | " + " | ".join("yes" if fingers[f]["stopped_on_contact"] else "no"
                                                              for f in FINGER_ORDER) + " |")
         lines.append("")
+    lines += render_grasp(report.get("grasp", {}))
     arm_r = report.get("arm")
     if arm_r:
         lines += ["## Arm", "", f"- reach: {'ok' if arm_r['success'] else 'FAILED'} ({arm_r['message']})",

@@ -11,6 +11,8 @@ from typing import Any
 from grasp_common.config import ConfigError, config_dir, load_yaml, resolve
 
 FINGER_ORDER = ("index", "middle", "ring", "little")
+FORMULATIONS = ("", "paper", "coupled")
+"""A trial's planner formulation: ``""`` = the planner's default."""
 
 
 @dataclass(frozen=True)
@@ -25,6 +27,7 @@ class TrialConfig:
     height: float
     fingers: tuple[str, ...] = ()
     alpha_mode: str = ""
+    formulation: str = ""
     start: tuple[float, float] = (-0.1, 0.1)
     reach_duration: float = 2.0
     settle_time: float = 1.0
@@ -110,6 +113,9 @@ def load_trial(path: str | os.PathLike[str]) -> TrialConfig:
     alpha_mode = str(planner.get("alpha_mode", "") or "")
     if alpha_mode not in ("", "fixed", "free"):
         raise ConfigError(f"{where}: planner.alpha_mode must be fixed or free, got {alpha_mode!r}")
+    formulation = str(planner.get("formulation", "") or "")
+    if formulation not in FORMULATIONS:
+        raise ConfigError(f"{where}: planner.formulation must be paper or coupled, got {formulation!r}")
     clamp = hand.get("clamp_to_limits", False)
     if not isinstance(clamp, bool):
         raise ConfigError(f"{where}: hand.clamp_to_limits must be true or false, got {clamp!r}")
@@ -123,6 +129,7 @@ def load_trial(path: str | os.PathLike[str]) -> TrialConfig:
         height=_positive(obj.get("height", 0.2), f"{where}: object.height"),
         fingers=fingers,
         alpha_mode=alpha_mode,
+        formulation=formulation,
         start=_floats(arm.get("start", [-0.1, 0.1]), 2, f"{where}: arm.start"),  # type: ignore[arg-type]
         reach_duration=_positive(arm.get("reach_duration", 2.0), f"{where}: arm.reach_duration"),
         settle_time=_positive(arm.get("settle_time", 1.0), f"{where}: arm.settle_time", allow_zero=True),
