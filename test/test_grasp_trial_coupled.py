@@ -1,6 +1,6 @@
 """Trials with the coupled formulation: the fingers stop where the plan says (real nodes, lockstep).
 
-The builtin simulation engine (today's only one) with the trial's default gains: every finger joint
+The builtin simulation engine (passed explicitly: the trial's default is MuJoCo) with the trial's default gains: every finger joint
 within 1 deg of its plan for cases A, B and C; with the hand's kp halved or doubled, within 2 deg
 (the plan, not the gains, decides the grasp). The paper formulation's trial says its hand stopped
 short of the plan.
@@ -21,7 +21,7 @@ GAINS = {"mcp": 3.0, "pip": 3.0, "abd": 3.0}  # config/dlr_hand_driver.yaml, gai
 
 
 def _trial(out: Path, case: str, *extra: str) -> dict[str, Any]:
-    code = main(["--case", case, "--formulation", "coupled", "--output", str(out), "--quiet", "--no-plots", *extra])
+    code = main(["--engine", "builtin", "--case", case, "--formulation", "coupled", "--output", str(out), "--quiet", "--no-plots", *extra])
     report = json.loads((out / "report.json").read_text())
     assert code == 0, report.get("message")
     return report
@@ -59,7 +59,7 @@ def test_coupled_grasp_does_not_depend_on_the_gains(factor: float, tmp_path: Pat
 
 
 def test_paper_formulation_stops_short_and_says_so(tmp_path: Path) -> None:
-    code = main(["--case", "A", "--formulation", "paper", "--output", str(tmp_path), "--quiet", "--no-plots"])
+    code = main(["--engine", "builtin", "--case", "A", "--formulation", "paper", "--output", str(tmp_path), "--quiet", "--no-plots"])
     report = json.loads((tmp_path / "report.json").read_text())
     assert code == 0, report.get("message")
     g = report["grasp"]

@@ -61,6 +61,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--formulation", choices=("paper", "coupled"), default=None,
                    help="the planner's formulation: paper (the paper's chain) or coupled (DIP = PIP, no link inside "
                         "the object); default: the trial file's planner.formulation, else the planner's")
+    p.add_argument("--engine", choices=("mujoco", "builtin"), default=None,
+                   help="the simulation backend's physics engine (default: the trial file's engine:, else "
+                        "trial.yaml's, mujoco); builtin is the reference engine of the tests (object fixed, "
+                        "frictionless finger contact)")
+    p.add_argument("--no-hold", action="store_true",
+                   help="skip the hold phase after the grasp (gravity and six pulls on the object, mujoco)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("-q", "--quiet", action="store_true", help="only the report: no progress lines, node logs from warnings up")
     return p
@@ -139,7 +145,12 @@ def _run(args: argparse.Namespace, ros_args: list[str]) -> int:
     recorder = Recorder(output / "trial.mcap", deferred=True)
     run_info = {"mode": mode, "processes": bool(args.processes), "executor": args.executor}
     # lockstep: /clock every Nth cycle only (the state-triggered drivers take their time from the states)
-    overrides = {"sim_backend": {"lockstep_clock_every": int(settings["lockstep_clock_every"])}} if mode == "lockstep" else {}
+    overrides: dict[str, dict[str, Any]] = (
+        {"sim_backend": {"lockstep_clock_every": int(settings["lockstep_clock_every"])}} if mode == "lockstep" else {})
+    engine = args.engine or trial.engine or str(settings["engine"])
+    if mode != "hardware":
+        overrides.setdefault("sim_backend", {})["engine"] = engine
+        run_info["engine"] = engine
     # The backend starts paused in lockstep: the executive resumes it once its goals are placed.
     bringup = Bringup(mode=mode, processes=args.processes, executor=args.executor,
                       log_dir=output / "logs" if args.processes else None, log_level="warn" if args.quiet else None,
@@ -148,7 +159,8 @@ def _run(args: argparse.Namespace, ros_args: list[str]) -> int:
 
     def make_executive(ctx: Any) -> TrialExecutive:
         holder["x"] = TrialExecutive(trial, arm, recorder, simulation=mode != "hardware", run_info=run_info,
-                                     quiet=args.quiet, paused_start=mode == "lockstep", context=ctx)
+                                     quiet=args.quiet, paused_start=mode == "lockstep", hold=not args.no_hold,
+                                     context=ctx)
         return holder["x"]
 
     say = (lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr, flush=True))
@@ -201,6 +213,8 @@ def _run(args: argparse.Namespace, ros_args: list[str]) -> int:
                 raise TrialFailure(exe.phase.name, f"node process(es) exited: {', '.join(dead)}")
             if bringup.error is not None:
                 raise TrialFailure(exe.phase.name, f"executor error: {bringup.error!r}")
+            if exe.sim_failure is not None:   # the backend stopped the simulation (ERROR on /diagnostics)
+                raise TrialFailure(exe.phase.name, exe.sim_failure)
         outcome = task.result()
         if isinstance(outcome, BaseException):
             raise outcome
@@ -219,6 +233,13 @@ def _run(args: argparse.Namespace, ros_args: list[str]) -> int:
         wall = time.monotonic() - wall0
         bringup.halt()
         exe_node = holder.get("x")
+        if exe_node is not None and status == "success" and mode != "hardware" and engine == "mujoco":
+            # after the trial's wall time: the MuJoCo model as MJCF and, where EGL renders, grasp.png
+            from grasp_trial.scene_model import scene_files
+
+            exe_node.event("scene_model", **scene_files(output, overrides.get("sim_backend", {}), trial,
+                                                        exe_node.events.get("hold", {}).get("grasp_state")),
+                           publish=False)
         if exe_node is not None:
             sim = (exe_node.now_ns() - sim0) / 1e9 if sim0 is not None else float("nan")
             run_info.update({"wall_s": round(wall, 3), "trial_time_s": round(sim, 3),
