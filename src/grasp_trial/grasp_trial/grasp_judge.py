@@ -45,7 +45,7 @@ REACHED = "reached as planned"
 SHORT = "stopped short of the plan"
 
 
-def _final_contacts(contacts: list[tuple[float, list[dict[str, Any]]]], t_end: float,
+def final_contacts(contacts: list[tuple[float, list[dict[str, Any]]]], t_end: float,
                     window: float) -> list[dict[str, Any]]:
     """Every link in contact in a sample of the last ``window`` s up to ``t_end`` (its latest sample)."""
     by_link: dict[tuple[str, str], dict[str, Any]] = {}
@@ -96,7 +96,7 @@ def grasp_section(plan: dict[str, Any], trial: dict[str, Any], fingers: dict[str
         | {"contacts": len(planned)},
     }
     warnings: list[str] = []
-    last = _final_contacts(contacts, t_end, window) if math.isfinite(t_end) else []
+    last = final_contacts(contacts, t_end, window) if math.isfinite(t_end) else []
     reached_names: list[str] = []
     points: list[list[float]] = []
     normals: list[list[float]] = []
