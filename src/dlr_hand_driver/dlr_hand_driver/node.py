@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from grasp_common.config import node_parameters
 from grasp_common.hand_model import load_hand
 from grasp_common.loop_timing import LoopTiming
 from grasp_common.ros import (
@@ -42,17 +43,30 @@ from grasp_common.ros import (
     ns_to_stamp,
     stamp_to_ns,
 )
+from grasp_common.runtime_params import check_changes
+from grasp_common.safety import SafetyLimits, SafetySupervisor
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from dlr_hand_driver.controller import Cycle, GoalRefused, Outcome
 from dlr_hand_driver.goal import GoalError, JointGoal, make_goal, resolve_target
-from dlr_hand_driver.settings import NODE_NAME, PARAMS_FILE, build_controller, build_tolerances
+from dlr_hand_driver.runtime import actuator_limits, runtime_validators
+from dlr_hand_driver.settings import (
+    NODE_NAME,
+    PARAMS_FILE,
+    build_controller,
+    build_controller_params,
+    build_gains,
+    build_tolerances,
+)
 from dlr_hand_driver.state import Freshness, StateError, StateReader
 from dlr_hand_driver.structure import HandStructure
 from grasp_interfaces.action import Grasp
@@ -78,8 +92,18 @@ class DlrHandDriverNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        p = declare_from_yaml(self, PARAMS_FILE)
-        self._p = p
+        defaults = node_parameters(PARAMS_FILE, NODE_NAME)
+        limits = actuator_limits(defaults)   # the actuators' (read-only)
+        self._runtime = runtime_validators(limits)
+        p = declare_from_yaml(self, PARAMS_FILE, read_only=[k for k in defaults if k not in self._runtime])
+        self._actuator_limits = actuator_limits(p)
+        self._runtime = runtime_validators(self._actuator_limits)
+        for key, check in self._runtime.items():   # the start-up values within the same bounds as at run time
+            try:
+                check(p[key])
+            except ValueError as exc:
+                raise ValueError(f"parameter {key} {exc}") from None
+        self._p = dict(p)
         self._trigger = str(p["trigger"])
         if self._trigger not in ("timer", "state"):
             raise ValueError(f"parameter trigger must be 'timer' or 'state', got {self._trigger!r}")
@@ -101,6 +125,12 @@ class DlrHandDriverNode(Node):
         fb_rate = float(p["feedback_rate"])
         self._feedback_period_ns = round(1e9 / fb_rate) if fb_rate > 0 else None
         self._state_topic = str(p["state_topic"])
+        self.safety = SafetySupervisor(SafetyLimits.from_params(p), lockstep=self._trigger == "state")
+        for key in ("watchdog_checks", "shutdown_ack_timeout"):
+            if not (math.isfinite(float(p[key])) and float(p[key]) > 0.0):
+                raise ValueError(f"parameter {key} must be > 0, got {p[key]!r}")
+        self._closing = False
+        self._use_sim_time = bool(self.get_parameter("use_sim_time").value)   # read-only (refused at run time)
 
         self._lock = threading.RLock()
         self._latest: _Latest | None = None
@@ -129,17 +159,52 @@ class DlrHandDriverNode(Node):
             self.create_timer(1.0 / rate, self._on_tick, callback_group=MutuallyExclusiveCallbackGroup())
         self.create_timer(max(self._state_timeout_ns / 4e9, 1e-3), self._on_watchdog,
                           callback_group=MutuallyExclusiveCallbackGroup())
+        # Wall-clock timers: they run when sim time stops (a killed or frozen backend).
+        self._steady = steady
+        self._watchdog_group = MutuallyExclusiveCallbackGroup()
+        self._wall_watchdog = self.create_timer(self.safety.timeout_ns / 1e9 / float(p["watchdog_checks"]),
+                                                self._on_wall_watchdog, clock=steady,
+                                                callback_group=self._watchdog_group)
         diag_rate = float(p["diagnostics_rate"])
-        if diag_rate > 0:
-            self.create_timer(1.0 / diag_rate, self._publish_diagnostics, clock=steady,
-                              callback_group=MutuallyExclusiveCallbackGroup())
+        if not (math.isfinite(diag_rate) and diag_rate >= 1.0):
+            raise ValueError(f"parameter diagnostics_rate must be >= 1 Hz, got {diag_rate}")
+        self.create_timer(1.0 / diag_rate, self._publish_diagnostics, clock=steady,
+                          callback_group=MutuallyExclusiveCallbackGroup())
         # A goal runs in the control cycles; its execute callback runs once its outcome is known.
         self._action = ActionServer(self, Grasp, "~/grasp", execute_callback=self._deferred.finish,
                                     goal_callback=self._on_goal, handle_accepted_callback=self._on_accepted,
                                     cancel_callback=self._on_cancel, callback_group=ReentrantCallbackGroup())
+        self.add_on_set_parameters_callback(self._on_set_parameters)   # after every declaration
         self.get_logger().info(
             f"DLR-HIT-Hand II driver: {self._state_topic} -> {p['command_topic']}, trigger {self._trigger}"
             + (f" at {rate:g} Hz" if self._trigger == "timer" else "") + f", action {self._action_name()}")
+
+    # ------------------------------------------------------------------ parameters
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Run-time changes: validated and applied (dlr_hand_driver.runtime), or refused with the reason."""
+        accepted, reason = check_changes({q.name: q.value for q in params}, self._runtime)
+        if reason is None:
+            try:
+                merged = {**self._p, **accepted}
+                gains, cparams = build_gains(self.structure, merged), build_controller_params(merged)
+                limits = SafetyLimits.from_params(merged)
+            except ValueError as exc:
+                reason = str(exc)
+        if reason is not None:
+            self.get_logger().warning(f"parameter change refused: {reason}")
+            return SetParametersResult(successful=False, reason=reason)
+        with self._lock:
+            self._p = merged
+            self.controller.gains, self.controller.params = gains, cparams
+            self._default_duration = float(merged["default_duration"])
+            self.safety.limits = limits
+            self._fresh.timeout_ns = round(float(merged["state_timeout"]) * 1e9)
+            self.destroy_timer(self._wall_watchdog)
+            self._wall_watchdog = self.create_timer(
+                self.safety.timeout_ns / 1e9 / float(merged["watchdog_checks"]), self._on_wall_watchdog,
+                clock=self._steady, callback_group=self._watchdog_group)
+        self.get_logger().info(f"parameters changed: {accepted}")
+        return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ control loop
     def _action_name(self) -> str:
@@ -148,7 +213,8 @@ class DlrHandDriverNode(Node):
 
     def _on_state(self, msg: JointState) -> None:
         with self._lock:
-            self._handle_state(msg)
+            if not self._closing:
+                self._handle_state(msg)
 
     def _now_ns(self) -> int:
         """The node clock (sim time with use_sim_time): arrival times and staleness are measured on it."""
@@ -157,16 +223,16 @@ class DlrHandDriverNode(Node):
     def _handle_state(self, msg: JointState) -> None:
         now = self._now_ns()
         stamp = stamp_to_ns(msg.header.stamp)
+        malformed = self.safety.state(stamp, time.monotonic_ns(), None if self._sim_time() else now)
         try:
             q, qd = self._reader.read(msg.name, msg.position, msg.velocity)
         except StateError as exc:
+            malformed = str(exc)
+        if malformed is not None:   # never used: zero torque, the goal aborted, at once
             self._latest = None
-            self._stop(f"{exc} (on {self._state_topic})", stamp)
+            self._stop(f"{malformed} (on {self._state_topic})", stamp)
             return
-        if self._fresh.received(stamp, now):
-            outcome = self.controller.preempt("joint state time went backwards (clock restarted)")
-            if outcome is not None:
-                self._deliver(outcome)
+        self._fresh.received(stamp, now)
         if self._trigger == "state":
             problem = self._fresh.problem(now)
             if problem is not None:
@@ -178,7 +244,8 @@ class DlrHandDriverNode(Node):
 
     def _on_tick(self) -> None:
         with self._lock:
-            self._tick()
+            if not self._closing:
+                self._tick()
 
     def _tick(self) -> None:
         latest = self._latest
@@ -187,15 +254,28 @@ class DlrHandDriverNode(Node):
                 self._stop(self.controller.fault or "no valid joint state", self._fresh.stamp_ns)
             return
         clock_ns = self._now_ns()
-        problem = self._fresh.problem(clock_ns, clock_ns if self._sim_time() else None)
+        problem = self.safety.silence or self._fresh.problem(clock_ns, clock_ns if self._sim_time() else None)
         if problem is not None:
             self._stop(f"{problem} on {self._state_topic}", latest.stamp_ns)
             return
         self._cycle(clock_ns, latest.stamp_ns, latest.q, latest.qd)
 
+    def _on_wall_watchdog(self) -> None:
+        """The supervisor's wall-clock watchdog: zero torque (again at every check) while states are silent."""
+        with self._lock:
+            if self._closing:
+                return
+            problem = self.safety.check(time.monotonic_ns())
+            if problem is not None:
+                self._latest = None
+                self._stop(f"{problem} on {self._state_topic}",
+                           self._fresh.stamp_ns if self._fresh.stamp_ns is not None else self._now_ns())
+
     def _on_watchdog(self) -> None:
         """Node-clock check, for when no state comes (state trigger: no cycle runs then)."""
         with self._lock:
+            if self._closing:
+                return
             if self.controller.mode not in ("holding", "moving") or self._fresh.stamp_ns is None:
                 return
             problem = self._fresh.problem(self._now_ns())
@@ -204,7 +284,7 @@ class DlrHandDriverNode(Node):
                 self._stop(f"{problem} on {self._state_topic}", self._fresh.stamp_ns)
 
     def _sim_time(self) -> bool:
-        return bool(self.get_parameter("use_sim_time").value)
+        return self._use_sim_time
 
     def _stop(self, reason: str, stamp_ns: int) -> None:
         """Safe stop: zero torque, abort the active goal, report on /diagnostics."""
@@ -224,6 +304,13 @@ class DlrHandDriverNode(Node):
         self._cycles += 1
         if bool(np.any(cycle.saturated)):
             self._saturated_cycles += 1
+        mode = self.controller.mode
+        if mode != self._reported_mode:   # announced before the cycle's command
+            previous, self._reported_mode = self._reported_mode, mode
+            if previous == "faulted":
+                self.get_logger().info("joint state valid again: recovered, holding the measured position")
+            if mode == "faulted" or previous == "faulted":
+                self._diagnostics()
         cmd = self._command_msg  # reused: names set once
         cmd.header.stamp = ns_to_stamp(stamp_ns)
         cmd.effort = cycle.effort.tolist()
@@ -238,16 +325,11 @@ class DlrHandDriverNode(Node):
                 fb = Grasp.Feedback(elapsed=float(cycle.feedback.elapsed), joint_names=self._names,
                                     error=cycle.feedback.error.tolist())
                 entry.handle.publish_feedback(fb)
-        mode = self.controller.mode
-        if mode != self._reported_mode:
-            previous, self._reported_mode = self._reported_mode, mode
-            if previous == "faulted":
-                self.get_logger().info("joint state valid again: recovered, holding the measured position")
-            if mode == "faulted" or previous == "faulted":
-                self._diagnostics()
 
     def _deliver(self, outcome: Outcome) -> None:
         self._last_outcome = outcome
+        if self.controller.tracking_fault is not None and not outcome.success:
+            self._diagnostics()   # the ERROR at once
         entry = self._goals.pop(outcome.token, None)
         if entry is not None:
             self._log_outcome("grasp goal", outcome)
@@ -363,6 +445,9 @@ class DlrHandDriverNode(Node):
         if mode == "faulted":
             st.level = DiagnosticStatus.ERROR
             st.message = f"safe stop (zero torque): {self.controller.fault}"
+        elif self.controller.tracking_fault is not None:   # until the next goal begins
+            st.level = DiagnosticStatus.ERROR
+            st.message = f"goal aborted by tracking supervision: {self.controller.tracking_fault}"
         elif mode == "waiting":
             st.level = DiagnosticStatus.WARN
             st.message = f"waiting for joint states on {self._state_topic}"
@@ -375,8 +460,14 @@ class DlrHandDriverNode(Node):
             "mode": mode,
             "trigger": self._trigger,
             "state_age_s": f"{age:.4f}",
+            "state_age_wall_s": f"{self.safety.age_s(time.monotonic_ns()):.4f}",
+            "watchdog_timeout_s": f"{self.safety.timeout_ns / 1e9:g} ({self.safety.timeout_name})",
+            "watchdog_trips_total": str(self.safety.trips),
+            "malformed_stamps_total": str(self.safety.malformed),
             **self.timing.diagnostic_values(),  # the control cycles since the previous diagnostics
             "cycles": str(self._cycles),
+            "gains": "; ".join(f"{k} kp {self._p[f'gains.{k}.kp']:g} kd {self._p[f'gains.{k}.kd']:g} "
+                               f"tau_max {self._p[f'gains.{k}.tau_max']:g}" for k in ("abd", "mcp", "pip")),
             "saturated_cycles": str(self._saturated_cycles),
             "stopped_on_contact_now": ",".join(self.controller.stopped_on_contact),
             "last_goal": "" if last is None else f"{last.status}: {last.message}",
@@ -386,6 +477,20 @@ class DlrHandDriverNode(Node):
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(arr)
+
+    def on_shutdown(self) -> None:
+        """Last words (SIGINT, SIGTERM, an exception; called by ``run_node``): abort the goal and send
+        a zero-effort command for every joint, the last message on the command topic."""
+        with self._lock:
+            self._closing = True
+            outcome = self.controller.safe_stop("the driver is shutting down").outcome
+            if outcome is not None:
+                self._deliver(outcome)
+            cmd = JointState(name=list(self._names), effort=[0.0] * len(self._names))
+            cmd.header.stamp = ns_to_stamp(self._fresh.stamp_ns if self._fresh.stamp_ns is not None else self._now_ns())
+            self._cmd_pub.publish(cmd)
+            self._diagnostics()   # ERROR: the hand is no longer controlled
+        self._cmd_pub.wait_for_all_acked(Duration(nanoseconds=round(float(self._p["shutdown_ack_timeout"]) * 1e9)))
 
     def destroy_node(self) -> None:
         """Abort goals still waiting, then destroy the node."""
