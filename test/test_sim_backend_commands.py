@@ -93,6 +93,13 @@ def test_arbiter_allows_one_publisher_and_refuses_while_several_are_matched() ->
     assert change is not None and not change.conflict and "applied again" in change.text
     assert arb.allowed and arb.problem() is None and arb.conflicts == 1
     assert arb.update(0) is None and not arb.conflict              # nobody: nothing to refuse
+    drained = CommandArbiter("/manus/joint_commands", "arm", drain=3)
+    drained.update(1)
+    assert drained.admit()
+    drained.update(2)
+    assert not drained.admit()
+    drained.update(1)                                              # the intruder left: 3 more refused
+    assert [drained.admit() for _ in range(5)] == [False, False, False, True, True]
     with pytest.raises(ValueError):
         arb.update(-1)
 

@@ -10,7 +10,9 @@ time out to zero torque anyway).
 
 :class:`CommandArbiter` holds that state for one topic; the node feeds it the matched count (from
 the subscription's matched event) and the publishers' node names (from the ROS graph, which may
-learn a new publisher's name a little after DDS has matched it).
+learn a new publisher's name a little after DDS has matched it), and asks :meth:`admit` for each
+command. When a conflict ends, the reader may still hold commands the departed publisher sent
+before it left: the next ``drain`` commands (the reader's history depth) are refused too.
 """
 
 from __future__ import annotations
@@ -34,11 +36,16 @@ class CommandArbiter:
     ----------
     topic : the command topic (for messages)
     device : what it drives (for messages), e.g. ``arm``
+    drain : commands refused after a conflict ends (>= the command reader's history depth)
     """
 
-    def __init__(self, topic: str, device: str) -> None:
+    def __init__(self, topic: str, device: str, drain: int = 0) -> None:
+        if drain < 0:
+            raise ValueError(f"drain must be >= 0, got {drain}")
         self.topic = topic
         self.device = device
+        self.drain = int(drain)
+        self._draining = 0
         self.matched = 0
         self.nodes: tuple[str, ...] = ()
         self.conflicts = 0
@@ -68,8 +75,18 @@ class CommandArbiter:
             self.conflicts += 1
             return Change(True, self.problem() or "")
         if before and not self.conflict:
+            self._draining = self.drain
             return Change(False, f"{self.topic}: {self.matched} publisher(s) now; {self.device} commands applied again")
         return None
+
+    def admit(self) -> bool:
+        """Whether the command just received may drive the device (call once per command)."""
+        if self.conflict:
+            return False
+        if self._draining > 0:  # possibly the departed publisher's, still queued
+            self._draining -= 1
+            return False
+        return True
 
     def problem(self) -> str | None:
         """The ERROR text while in conflict (naming the publishers' nodes), else None."""

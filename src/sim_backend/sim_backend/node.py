@@ -163,7 +163,7 @@ class SimBackendNode(Node):
         self._markers_pub = self.create_publisher(MarkerArray, "~/scene_markers", LATCHED_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, topics["diagnostics"], 10)
         self._command_topics = {"arm": topics["arm_command"], "hand": topics["hand_command"]}
-        self.arbiters = {s: CommandArbiter(self._command_topics[s], s) for s in STREAMS}
+        self.arbiters = {s: CommandArbiter(self._command_topics[s], s, drain=COMMAND_QOS.depth) for s in STREAMS}
         self._msgs = {s: JointState() for s in STREAMS}
         self._msgs["arm"].name = list(self.sim.arm_joint_names)
         self._msgs["hand"].name = list(self.sim.hand_joint_names)
@@ -490,7 +490,8 @@ class SimBackendNode(Node):
                 req = gate.required_stamp(stream)
                 if req is not None and stamp < req:
                     return  # an answer to an earlier state (e.g. after a resend): superseded
-            if self._arbitrate(stream):
+            self._arbitrate(stream)
+            if not self.arbiters[stream].admit():
                 buffer.clear()  # more than one commander: zero torque (the answer still counts for lockstep)
                 self.arbiters[stream].ignored += 1
             elif (error := buffer.offer(msg.name, msg.effort, stamp, self.sim.time_ns)) is not None:
