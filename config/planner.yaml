@@ -64,10 +64,10 @@ grasp_planner:
     service_name: ~/plan_grasp           # grasp_interfaces/srv/PlanGrasp (read-only at run time)
     marker_topic: ~/plan_markers         # visualization_msgs/MarkerArray of the last plan, transient local (read-only)
     # History depth of the service's request reader and response writer (reliable, read-only).
-    # 0 = keep all: no request is dropped by a full history (reliable flow control holds the clients
-    # back instead; 8 clients x 200 requests at once lose none). A depth N > 0 drops requests when
-    # more than N are outstanding at once (the ROS default, 10; 100 lost 1,475 of those 1,600).
-    service_qos_depth: 0
+    # A depth N drops requests when more than N are outstanding at once (the ROS default, 10; 100 lost
+    # 1,475 of 1,600 requests sent at once by 8 clients); 2000 loses none of them. 0 = keep all (not
+    # advised: its response writer lets one slow client reader throttle every client).
+    service_qos_depth: 2000
     # Other names of world_frame accepted in requests (the same frame: the MIT-Manus base).
     # Requests in any other frame are refused; an empty frame_id means world_frame.
     frame_aliases: [manus_base]
@@ -99,7 +99,7 @@ grasp_plan:
     timeout: 5.0                         # s to wait for the service and its answer (--timeout)
     resend_after: 1.0                    # s: an unanswered request is sent again (a response is lost when the
                                          # server has not yet discovered the client, e.g. on a loaded machine)
-    # History depth of the client's request writer and response reader; 0 = keep all. With Fast DDS
+    # History depth of the client's request writer and response reader (as the service's). With Fast DDS
     # every client of a service receives every client's responses (the rmw keeps its own): with many
     # clients at once, a reader of the default depth 10 can lose its own answer before it takes it.
-    qos_depth: 0
+    qos_depth: 2000

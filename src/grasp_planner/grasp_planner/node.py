@@ -15,9 +15,9 @@ right after the response has gone out (an executor task: no guard condition, whi
 EventsExecutor does not support). Works on the Single- and MultiThreadedExecutor and the
 EventsExecutor. All the logic lives in :mod:`grasp_planner.service`.
 
-QoS: the service uses :func:`service_qos` (reliable; ``service_qos_depth`` 0 = keep all, the
-default: no request is ever dropped by a full history, reliable flow control holds the senders
-back instead; 8 clients x 200 requests at once lose none). Clients should use it too (``grasp-plan``
+QoS: the service uses :func:`service_qos` (reliable, keep last ``service_qos_depth`` = 2000: 8
+clients x 200 requests at once lose none; keep all (0) was tried: its response writer lets one slow
+reader throttle every client, and under heavy load clients timed out). Clients should use it too (``grasp-plan``
 does): with Fast DDS every client's response reader receives the responses to every client of the
 service and the rmw drops the others', so among many concurrent clients one that is slow to take
 its answers loses them when its history (the ROS default keeps 10) overflows.
@@ -40,15 +40,17 @@ from visualization_msgs.msg import MarkerArray
 from grasp_interfaces.srv import PlanGrasp
 from grasp_planner.conversions import failure_response
 from grasp_planner.markers import plan_markers
-from grasp_planner.service import PARAMS_FILE, Handled, PlannerService, ServiceSettings
+from grasp_planner.service import PARAMS_FILE, Handled, PlannerService, ServiceSettings, default_parameters
 from grasp_planner.settings import NODE_NAME
 
 READ_ONLY = ("service_name", "marker_topic", "service_qos_depth")
 
 
-def service_qos(depth: int = 0) -> QoSProfile:
-    """QoS of the PlanGrasp service and its clients: reliable, volatile, keep all (``depth`` 0,
-    the documented QoS) or keep last ``depth``."""
+def service_qos(depth: int | None = None) -> QoSProfile:
+    """QoS of the PlanGrasp service and its clients: reliable, volatile, keep last ``depth``
+    (default: the documented ``service_qos_depth`` of config/planner.yaml), or keep all (0)."""
+    if depth is None:
+        depth = int(default_parameters()["service_qos_depth"])
     if isinstance(depth, bool) or not isinstance(depth, int) or depth < 0:
         raise ValueError(f"the service QoS depth must be an integer >= 0 (0 = keep all), got {depth!r}")
     if depth == 0:
