@@ -53,9 +53,9 @@ def test_a_hardware_trial_against_the_reference_bridge(node_process: Any, tmp_pa
     # A loaded 2-core test machine stalls the real-time loops for up to 0.6 s (seen): a state timeout and
     # a final tolerance to match; the contract, not the control quality, is under test here.
     params = tmp_path / "loaded_machine.yaml"
-    params.write_text("/**:\n  ros__parameters:\n    state_timeout: 2.0\n"
-                      "manus_driver:\n  ros__parameters:\n    success_tolerance: 0.01\n"
-                      "    path_tolerance: 0.5\n    max_saturation_time: 10.0\n")
+    params.write_text("/**:\n  ros__parameters:\n    state_timeout: 2.0\n    max_saturation_time: 10.0\n"
+                      "manus_driver:\n  ros__parameters:\n    success_tolerance: 0.01\n    path_tolerance: 0.5\n"
+                      "dlr_hand_driver:\n  ros__parameters:\n    path_tolerance: 3.0\n")
     code = main(["--hardware", "--case", "A", "--output", str(out), "--quiet", "--params-file", str(params)])
     report = json.loads((out / "report.json").read_text())
     assert code == 0, (report.get("failed_phase"), report.get("message"), bridge.output()[-2000:])
