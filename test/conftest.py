@@ -6,7 +6,7 @@
   share a domain either (shared domains answer each other's requests).
 - ROS logs go to a temporary folder.
 
-Fixtures: ``ros_context``, ``spin``, ``node_process``, ``ros_env``, ``domain_id``.
+Fixtures: ``ros_context``, ``module_ros_context``, ``spin``, ``node_process``, ``ros_env``, ``domain_id``.
 """
 
 from __future__ import annotations
@@ -39,9 +39,7 @@ def ros_env() -> dict[str, str]:
     return ros_environment()
 
 
-@pytest.fixture
-def ros_context() -> Iterator[Any]:
-    """A fresh, initialized ``rclpy.Context`` on this process's domain, shut down afterwards."""
+def _context() -> Iterator[Any]:
     import rclpy
     from rclpy.context import Context
 
@@ -51,6 +49,18 @@ def ros_context() -> Iterator[Any]:
         yield ctx
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+@pytest.fixture
+def ros_context() -> Iterator[Any]:
+    """A fresh, initialized ``rclpy.Context`` on this process's domain, shut down afterwards."""
+    yield from _context()
+
+
+@pytest.fixture(scope="module")
+def module_ros_context() -> Iterator[Any]:
+    """As ``ros_context``, for module-scoped fixtures (one graph shared by a module's tests)."""
+    yield from _context()
 
 
 class Spinner:

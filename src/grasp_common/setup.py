@@ -22,7 +22,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-
+            'ros2w = grasp_common.ros2w:main',
+            'grasp-urdf = grasp_common.urdf:main',
         ],
     },
 )

@@ -8,19 +8,24 @@ corrects the paper's garbled equations (its errata list); where the note and the
 this package follows the note.
 """
 
-from grasp_planner.errors import (
-    AlphaBoundsError,
-    AxisOrientationError,
-    FingerSetError,
-    InputShapeError,
-    InvalidRadiusError,
-    NoGraspError,
-    NonFiniteInputError,
-    PlanningError,
-    ZeroAxisError,
-)
-from grasp_planner.planner import BatchPlan, FingerPlan, GraspPlan, max_radius, object_alpha, plan_batch, plan_grasp
-from grasp_planner.settings import PlannerConfig, load_planner_config
+from typing import Any
+
+_ERRORS = ("AlphaBoundsError", "AxisOrientationError", "FingerSetError", "InputShapeError", "InvalidRadiusError",
+           "NoGraspError", "NonFiniteInputError", "PlanningError", "ZeroAxisError")
+_WHERE = {**{name: "errors" for name in _ERRORS},
+          **{name: "planner" for name in ("BatchPlan", "FingerPlan", "GraspPlan", "max_radius", "object_alpha",
+                                          "plan_batch", "plan_grasp")},
+          "PlannerConfig": "settings", "load_planner_config": "settings"}
+
+
+def __getattr__(name: str) -> Any:
+    """Import the library on first use (PEP 562): a service client (``grasp-plan``) never loads scipy."""
+    if name not in _WHERE:
+        raise AttributeError(f"module 'grasp_planner' has no attribute {name!r}")
+    import importlib
+
+    return getattr(importlib.import_module(f"grasp_planner.{_WHERE[name]}"), name)
+
 
 __all__ = [
     "AlphaBoundsError",

@@ -22,7 +22,7 @@ from typing import Any
 from grasp_common.config import ConfigError, node_parameters
 from grasp_common.hand_model import LONG_FINGERS
 
-from grasp_planner.service import PARAMS_FILE
+from grasp_planner.client import PARAMS_FILE
 
 CLI_NAME = "grasp_plan"
 EXIT_OK, EXIT_REFUSED, EXIT_USAGE, EXIT_NO_SERVICE = 0, 1, 2, 3
@@ -64,7 +64,7 @@ def build_parser(defaults: dict[str, Any]) -> argparse.ArgumentParser:
 def call_service(request: Any, service: str, timeout: float, qos_depth: int, resend_after: float) -> Any | None:
     """Call a PlanGrasp service; return its response, or None when none came within ``timeout`` s.
 
-    ``qos_depth``: history depth of the client (see :func:`grasp_planner.node.service_qos`);
+    ``qos_depth``: history depth of the client (see :func:`grasp_planner.client.service_qos`);
     ``resend_after``: s after which an unanswered request is sent again (planning is idempotent).
     """
     import rclpy
@@ -73,7 +73,7 @@ def call_service(request: Any, service: str, timeout: float, qos_depth: int, res
     from rclpy.executors import SingleThreadedExecutor
 
     from grasp_interfaces.srv import PlanGrasp
-    from grasp_planner.node import service_qos
+    from grasp_planner.client import service_qos
 
     context = Context()
     rclpy.init(args=[], context=context)

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -31,7 +31,9 @@ from std_msgs.msg import Header
 from grasp_interfaces.msg import FingerGrasp
 from grasp_interfaces.srv import PlanGrasp
 from grasp_planner.errors import PlanningError
-from grasp_planner.planner import GraspPlan
+
+if TYPE_CHECKING:  # annotations only: a client converting messages never imports the planner
+    from grasp_planner.planner import GraspPlan
 
 Array = NDArray[np.float64]
 

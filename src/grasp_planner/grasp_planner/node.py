@@ -32,24 +32,16 @@ from grasp_common.ros import LATCHED_QOS, declare_from_yaml, run_node
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from visualization_msgs.msg import MarkerArray
 
 from grasp_interfaces.srv import PlanGrasp
+from grasp_planner.client import service_qos
 from grasp_planner.conversions import failure_response
 from grasp_planner.markers import plan_markers
 from grasp_planner.service import PARAMS_FILE, Handled, PlannerService, ServiceSettings
 from grasp_planner.settings import NODE_NAME
 
 READ_ONLY = ("service_name", "marker_topic", "service_qos_depth")
-
-
-def service_qos(depth: int) -> QoSProfile:
-    """QoS of the PlanGrasp service and its clients: reliable, volatile, keep last ``depth``."""
-    if isinstance(depth, bool) or not isinstance(depth, int) or depth < 1:
-        raise ValueError(f"the service QoS depth must be an integer >= 1, got {depth!r}")
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
 
 
 def _plain(value: Any) -> Any:

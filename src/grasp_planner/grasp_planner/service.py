@@ -19,6 +19,7 @@ from grasp_common.arm_model import ArmModel, load_arm
 from grasp_common.config import ConfigError, node_parameters
 from grasp_common.hand_model import HandModel, load_hand
 
+from grasp_planner.client import PARAMS_FILE
 from grasp_planner.conversions import (
     PlanRequest,
     failure_response,
@@ -30,9 +31,6 @@ from grasp_planner.errors import PlanningError
 from grasp_planner.markers import MarkerStyle
 from grasp_planner.planner import GraspPlan, plan_grasp, prepare
 from grasp_planner.settings import NODE_NAME, PlannerConfig
-
-PARAMS_FILE = "planner.yaml"
-"""The ROS parameter file of the node (the library's settings and the node's own) and of the CLI."""
 
 
 def default_parameters() -> dict[str, Any]:
