@@ -87,14 +87,28 @@ def test_case_a_planned_angles_equal_the_planner(case_a: tuple[int, Path, dict[s
 
 def test_case_a_recording_regenerates_the_report(case_a: tuple[int, Path, dict[str, Any]], tmp_path: Path) -> None:
     _, out, report = case_a
-    again = write_report(out / "trial.mcap", tmp_path, quiet=True)
+    again = write_report(out / "trial", tmp_path, quiet=True)  # the bag folder
     assert _strip_run(json.loads(json.dumps(again))) == _strip_run(report)
     # and through the command, as a user would
-    res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "report", str(out / "trial.mcap"),
+    res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "report", str(out / "trial" / "trial_0.mcap"),
                           "--output", str(tmp_path / "cli"), "--json", "--no-plots"],
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert _strip_run(json.loads(res.stdout)) == _strip_run(report)
+
+
+def test_case_a_recording_is_a_rosbag2_bag_rosbags_reads(case_a: tuple[int, Path, dict[str, Any]]) -> None:
+    from test_grasp_trial_bag import check_bag
+
+    _, out, _ = case_a
+    counts = check_bag(out / "trial", latched=("/grasp_planner/plan_markers", "/sim_backend/scene_markers"))
+    assert counts["/manus/joint_states"] > 1000 and counts["/trial/events"] >= 5
+
+
+def test_case_a_output_has_the_robot_description(case_a: tuple[int, Path, dict[str, Any]]) -> None:
+    from grasp_common.urdf import load_description
+
+    assert (case_a[1] / "robot.urdf").read_text() == load_description()
 
 
 def test_case_a_plots_are_png(case_a: tuple[int, Path, dict[str, Any]]) -> None:

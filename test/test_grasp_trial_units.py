@@ -66,7 +66,7 @@ def test_recording_roundtrip_and_third_party_decoding(tmp_path: Path) -> None:
 
     from grasp_interfaces.msg import Contact, ContactArray
 
-    path = tmp_path / "r.mcap"
+    path = tmp_path / "r"  # a bag folder
     rec = Recorder(path)
     js = JointState(name=["shoulder", "elbow"], position=[0.1, -0.2], velocity=[0.0, 1.0], effort=[2.0, 3.0])
     rec.write_message("/manus/joint_states", js, 1_000)
@@ -77,7 +77,7 @@ def test_recording_roundtrip_and_third_party_decoding(tmp_path: Path) -> None:
     assert back.messages("/manus/joint_states")[0] == (1_000, js)
     assert back.messages("/c")[0][1].contacts[0].finger == "ring"
     # An independent decoder (the one Foxglove-style tools use) reads the schemas we wrote.
-    decoded = {m.channel.topic: m.ros_msg for m in read_ros2_messages(str(path))}
+    decoded = {m.channel.topic: m.ros_msg for m in read_ros2_messages(str(rec.path))}
     assert list(decoded["/manus/joint_states"].position) == [0.1, -0.2]
     assert decoded["/c"].contacts[0].normal_force == 1.5
 

@@ -1,7 +1,7 @@
 """``reach-and-grasp``: the paper's experiment in one command, and its report from a recording.
 
     reach-and-grasp [--case A | --trial FILE] [--realtime | --hardware] [--processes] [--output DIR]
-    reach-and-grasp report RECORDING.mcap [--output DIR]
+    reach-and-grasp report RUN/trial [--output DIR]     (the bag folder, or its .mcap)
 
 Exit status: 0 when every phase succeeded, 1 when a phase failed (the phase and the reason are
 printed), 2 on usage or configuration errors.
@@ -30,8 +30,8 @@ def _parser() -> argparse.ArgumentParser:
         prog="reach-and-grasp",
         description="Run a reach-and-grasp trial (Cordella et al.): plan the grasp, reach along a quintic "
                     "for 2 s, settle 1 s, close the hand along cubics for 1.2 s, then report planned against "
-                    "reached values with plots and an MCAP recording. "
-                    "'reach-and-grasp report RECORDING.mcap' rebuilds the report from a recording.",
+                    "reached values with plots and a recording (a rosbag2 bag). "
+                    "'reach-and-grasp report RUN/trial' rebuilds the report from a recording (the bag or its .mcap).",
         epilog="Trials are YAML files in config/trials/ (case_A, case_B, case_C, case_A_little); copy one to "
                "make your own. Exit status: 0 success, 1 a phase failed, 2 usage or configuration error.")
     which = p.add_mutually_exclusive_group()
@@ -46,7 +46,8 @@ def _parser() -> argparse.ArgumentParser:
                    default=os.environ.get("GRASP_TRIAL_EXECUTOR", "events"),
                    help="executor of the nodes in this process (default: events, the fastest; see README)")
     p.add_argument("--output", type=Path, default=None,
-                   help="folder for report.json, report.md, plots and trial.mcap (default: results/<time>-<case>)")
+                   help="folder for report.json, report.md, plots, robot.urdf and the bag trial/ (default: "
+                        "results/<time>-<case>)")
     p.add_argument("--isolated", action="store_true",
                    help="keep DDS on loopback in a ROS domain of its own (reserved), so that the trial neither "
                         "sees nor disturbs other graphs; scripts/trial sets it for simulated runs")
@@ -111,8 +112,11 @@ def _run(args: argparse.Namespace) -> int:
     output = args.output or _default_output(trial)
     output.mkdir(parents=True, exist_ok=True)
     (output / "logs").mkdir(exist_ok=True)
+    from grasp_common.urdf import load_description
+
+    (output / "robot.urdf").write_text(load_description())  # the robot of this run, for RViz / Foxglove
     settings = node_parameters("trial.yaml", "trial_executive")
-    recorder = Recorder(output / "trial.mcap", deferred=True)
+    recorder = Recorder(output / "trial", deferred=True)  # a rosbag2 bag: trial/metadata.yaml, trial/trial_0.mcap
     run_info = {"mode": mode, "processes": bool(args.processes), "executor": args.executor}
     # lockstep: /clock every Nth cycle only (the state-triggered drivers take their time from the states)
     overrides = {"sim_backend": {"lockstep_clock_every": int(settings["lockstep_clock_every"])}} if mode == "lockstep" else {}
@@ -203,8 +207,8 @@ def _run(args: argparse.Namespace) -> int:
         recorder.close()
     if failed_phase:
         print(f"reach-and-grasp: FAILED in phase '{failed_phase}': {message}", file=sys.stderr)
-    say(f"[report] from {output / 'trial.mcap'}")
-    write_report(output / "trial.mcap", output, plots=not args.no_plots, quiet=False)  # -q: the report, without progress lines
+    say(f"[report] from {recorder.bag}")
+    write_report(recorder.bag, output, plots=not args.no_plots, quiet=False)  # -q: the report, without progress lines
     motion = (f" (reach to grasp: {run_info['motion_sim_s']} s sim in {run_info['motion_wall_s']} s wall)"
               if run_info.get("motion_wall_s") is not None and run_info.get("motion_sim_s") is not None else "")
     say(f"[done] {status}; wall {run_info.get('wall_s')} s, sim {run_info.get('trial_time_s')} s{motion}; "
@@ -214,16 +218,23 @@ def _run(args: argparse.Namespace) -> int:
 
 def _report(argv: list[str]) -> int:
     p = argparse.ArgumentParser(prog="reach-and-grasp report",
-                                description="Rebuild a trial's report (JSON, Markdown, plots) from its MCAP recording.")
-    p.add_argument("recording", type=Path, help="the trial.mcap of a run")
+                                description="Rebuild a trial's report (JSON, Markdown, plots) from its recording.")
+    p.add_argument("recording", type=Path, help="the run's bag (RUN/trial) or its MCAP file (RUN/trial/trial_0.mcap)")
     p.add_argument("--output", type=Path, default=None, help="folder to write into (default: the recording's folder)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("--json", action="store_true", help="print the report as JSON instead of Markdown")
     args = p.parse_args(argv)
-    if not args.recording.is_file():
-        print(f"reach-and-grasp report: no such file: {args.recording}", file=sys.stderr)
+    from grasp_trial.recording import mcap_of, run_folder
+
+    try:
+        recording = mcap_of(args.recording)
+    except (OSError, ValueError) as exc:
+        print(f"reach-and-grasp report: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    report = write_report(args.recording, args.output or args.recording.parent, plots=not args.no_plots,
+    if not recording.is_file():
+        print(f"reach-and-grasp report: no such file: {recording}", file=sys.stderr)
+        return EXIT_USAGE
+    report = write_report(recording, args.output or run_folder(args.recording), plots=not args.no_plots,
                           quiet=args.json)
     if args.json:
         from grasp_trial.report import report_json

@@ -31,7 +31,7 @@ from std_msgs.msg import String
 
 from grasp_interfaces.action import Grasp, Reach
 from grasp_interfaces.srv import PlanGrasp, SetObject
-from grasp_trial.recording import Recorder, message_class
+from grasp_trial.recording import Recorder, message_class, offered_qos
 from grasp_trial.trial_config import TrialConfig
 
 NS = 1_000_000_000
@@ -126,6 +126,9 @@ class TrialExecutive(Node):
         self.reach_client = ThreadSafeActionClient(self, Reach, self.p["reach_action"], callback_group=group)
         self.grasp_client = ThreadSafeActionClient(self, Grasp, self.p["grasp_action"], callback_group=group)
         self.events_pub = self.create_publisher(String, self.p["events_topic"], 10)
+        self._qos_known: set[str] = set()
+        if recorder is not None:
+            recorder.set_offered_qos(self.p["events_topic"], [offered_qos(self.events_pub.qos_profile)])
         self._arm_topic = next((e.partition(":")[0] for e in self.p["record_topics"] if "/manus/joint_states" in e),
                                "/manus/joint_states")
         self._hand_topic = next((e.partition(":")[0] for e in self.p["record_topics"]
@@ -155,6 +158,7 @@ class TrialExecutive(Node):
         is_clock = type_name == "rosgraph_msgs/msg/Clock"
         is_arm = topic == self._arm_topic
         is_stream = topic in self._streams_awaited
+        qos_known = self._qos_known
 
         def cb(data: bytes) -> None:
             stamp = _stamp_of(data) if stamped else None
@@ -167,6 +171,10 @@ class TrialExecutive(Node):
             if is_stream and stamp is not None:
                 self._stream_stamps[topic] = stamp
             if self.recorder is not None:
+                if topic not in qos_known:  # before its first message: the QoS its publishers offer
+                    qos_known.add(topic)
+                    self.recorder.set_offered_qos(topic, [offered_qos(i.qos_profile)
+                                                          for i in self.get_publishers_info_by_topic(topic)])
                 t = stamp if stamp else self.now_ns()
                 self.recorder.write(topic, type_name, data, t)
         return cb
