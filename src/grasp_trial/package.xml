@@ -3,7 +3,7 @@
 <package format="3">
   <name>grasp_trial</name>
   <version>0.1.0</version>
-  <description>The reach-and-grasp trial executive: bringup, the paper's experiment, report, plots and MCAP recording.</description>
+  <description>The reach-and-grasp trial executive: bringup, the paper's experiment, report, plots and rosbag2 recording.</description>
   <maintainer email="maintainers@example.org">reach-and-grasp maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -17,7 +17,16 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>mcap-ros2-support</exec_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-rosbags-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

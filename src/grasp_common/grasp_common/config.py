@@ -1,8 +1,9 @@
 """Finding and reading the suite's YAML files under ``config/``.
 
 Lookup order for the config folder: the ``GRASP_CONFIG_DIR`` environment variable, the
-repository's ``config/`` (source checkouts and editable installs), then the installed share
-folder ``<prefix>/share/grasp_common/config`` (``colcon build`` installs).
+repository's ``config/`` (source checkouts and editable installs), the ``grasp_common`` share
+folder found through the ament index (``colcon build`` installs it there: ``ros2 run`` from an
+install tree), then ``<sys.prefix>/share/grasp_common/config`` (a plain pip install).
 """
 
 from __future__ import annotations
@@ -30,10 +31,23 @@ def config_dir() -> Path:
         candidate = parent / "config"
         if (candidate / "hand_dlr_hit_ii.yaml").is_file():
             return candidate
-    share = Path(sys.prefix) / "share" / "grasp_common" / "config"
-    if share.is_dir():
-        return share
-    raise ConfigError("cannot find the config/ folder: set GRASP_CONFIG_DIR to the folder holding hand_dlr_hit_ii.yaml")
+    for share in (_ament_share(), Path(sys.prefix) / "share" / "grasp_common"):
+        if share is not None and (share / "config" / "hand_dlr_hit_ii.yaml").is_file():
+            return share / "config"
+    raise ConfigError("cannot find the config/ folder (not in the source tree, not in the grasp_common share folder "
+                      "of the ament index): set GRASP_CONFIG_DIR to the folder holding hand_dlr_hit_ii.yaml")
+
+
+def _ament_share() -> Path | None:
+    """The ``grasp_common`` share folder registered in the ament index (``AMENT_PREFIX_PATH``), if any."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+    except ImportError:
+        return None
+    try:
+        return Path(get_package_share_directory("grasp_common"))
+    except (LookupError, ValueError):  # PackageNotFoundError is a KeyError
+        return None
 
 
 def resolve(path: str | os.PathLike[str]) -> Path:
