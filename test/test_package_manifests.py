@@ -1,6 +1,7 @@
 """Every package.xml declares what its package imports, under rosdep keys (what a rosdep user installs).
 
-Run dependencies: every module a package's code imports (``import`` statements anywhere in it), and
+Run dependencies: every module a package's code imports (``import`` statements anywhere in it; a
+``testing.py`` module of test helpers counts as test code), and
 the message packages of the types its config names (the trial's recorded topics). Test
 dependencies: the third-party and ROS packages the package's tests (``test/test_<package>_*.py``)
 import. The suite's own Python packages are left out of the test dependencies: the tests at the
@@ -61,7 +62,8 @@ def _declared(pkg: str) -> tuple[set[str], set[str]]:
 @pytest.mark.parametrize("pkg", PACKAGES)
 def test_run_dependencies_are_declared(pkg: str) -> None:
     run, _ = _declared(pkg)
-    needed = _keys(_imports(sorted((ROOT / "src" / pkg / pkg).glob("*.py"))), {pkg})
+    code = [p for p in sorted((ROOT / "src" / pkg / pkg).glob("*.py")) if p.stem != "testing"]
+    needed = _keys(_imports(code), {pkg})
     assert needed <= run, f"{pkg}/package.xml misses exec_depend {sorted(needed - run)}"
 
 
@@ -77,6 +79,7 @@ def test_test_dependencies_are_declared(pkg: str) -> None:
     run, test = _declared(pkg)
     tests = sorted((ROOT / "test").glob(f"test_{pkg}_*.py"))
     assert tests, f"no tests of {pkg}"
+    tests += sorted((ROOT / "src" / pkg / pkg).glob("testing.py"))  # helpers for tests, shipped in the package
     local = {p.stem for p in (ROOT / "test").glob("*.py")} | {"support", *PACKAGES}
     needed = _keys(_imports(tests), local)
     assert needed <= run | test, f"{pkg}/package.xml misses test_depend {sorted(needed - run - test)}"
