@@ -7,6 +7,7 @@ sim_backend:
   ros__parameters:
     arm_file: arm_mit_manus.yaml      # model files, resolved in config/
     hand_file: hand_dlr_hit_ii.yaml
+    robot_description_file: robot_description.yaml   # the URDF's display sizes; published on topics.robot_description
     frame_id: world                   # world frame of contacts and markers
     engine: builtin                   # physics engine (read-only): builtin (the reference: object fixed, frictionless
                                       # finger contact); the node never branches on the engine
@@ -38,6 +39,7 @@ sim_backend:
       hand_command: /dlr_hand/joint_commands
       clock: /clock
       diagnostics: /diagnostics
+      robot_description: /robot_description   # the URDF of arm_file + hand_file (std_msgs/String, transient local)
     contact_rate: 50.0                # Hz of sim time: ~/contacts (grasp_interfaces/ContactArray)
     marker_rate: 10.0                 # Hz of sim time: ~/scene_markers (MarkerArray, transient local)
     diagnostics_rate: 1.0             # Hz of wall time: /diagnostics

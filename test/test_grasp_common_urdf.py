@@ -11,6 +11,7 @@ import math
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -129,3 +130,22 @@ def test_grasp_urdf_prints_it_and_refuses_a_bad_hand_file(tmp_path: Path) -> Non
     bad.write_text("name: x\n")
     res = subprocess.run([exe, "--hand-file", str(bad)], capture_output=True, text=True, timeout=120)
     assert res.returncode == 2 and res.stderr.startswith("grasp-urdf: error: ") and len(res.stderr.splitlines()) == 1
+
+
+def test_the_backend_latches_it_on_robot_description(ros_context: Any, spin: Any) -> None:
+    """A subscriber that comes late (transient local, as RViz's RobotModel subscribes) gets the same URDF."""
+    from grasp_common.ros import LATCHED_QOS
+    from rclpy.node import Node
+    from sim_backend.node import SimBackendNode
+    from std_msgs.msg import String
+    from support.waiting import wait_for
+
+    backend = SimBackendNode(context=ros_context)
+    spin(backend)
+    listener = Node("robot_description_listener", context=ros_context)
+    got: list[str] = []
+    listener.create_subscription(String, "/robot_description", lambda m: got.append(m.data), LATCHED_QOS)
+    spin(listener)
+    assert wait_for(lambda: got, 30.0)
+    assert got[0] == TEXT
+    assert _robot(got[0]).joint_map.keys() >= set(JOINT_CONTRACT)

@@ -47,6 +47,7 @@ from grasp_common.ros import (
     run_node,
     stamp_to_ns,
 )
+from grasp_common.urdf import load_description
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
@@ -149,7 +150,7 @@ class SimBackendNode(Node):
 
         # -- ROS interfaces ---------------------------------------------------------------------
         topics = {k: str(p[f"topics.{k}"]) for k in ("arm_state", "arm_command", "hand_state", "hand_command",
-                                                    "clock", "diagnostics")}
+                                                    "clock", "diagnostics", "robot_description")}
         # A new subscriber of a state topic, or a new publisher of a command topic, gets the current
         # lockstep state again at once (the first publication is often lost before discovery).
         self._state_pub = {s: self.create_publisher(JointState, topics[f"{s}_state"], STREAM_WRITER_QOS,
@@ -171,6 +172,10 @@ class SimBackendNode(Node):
         self._srv = self.create_service(SetObject, "~/set_object", self._on_set_object)
         self._hold_srv = self.create_service(Trigger, "~/hold_test", self._on_hold_test)
         self._hold_pub = self.create_publisher(String, "~/hold_result", LATCHED_QOS)
+        # the robot description (URDF) of the simulated arm and hand, latched, as robot_state_publisher offers it
+        self._description_pub = self.create_publisher(String, topics["robot_description"], LATCHED_QOS)
+        self._description_pub.publish(String(data=load_description(
+            str(p["robot_description_file"]), arm_file=str(p["arm_file"]), hand_file=str(p["hand_file"]))))
         self._hold: HoldTest | None = None
         self._hold_requests = 0
         self._failure_reported = False
