@@ -25,6 +25,7 @@ ROSDEP = {  # Python module -> rosdep key (rosdistro's rosdep/python.yaml)
     "numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml", "matplotlib": "python3-matplotlib",
     "mcap": "mcap-ros2-support", "mcap_ros2": "mcap-ros2-support", "pytest": "python3-pytest",
     "hypothesis": "python3-hypothesis", "rosbags": "python3-rosbags-pip", "yourdfpy": "python3-yourdfpy-pip",
+    "mujoco": "python3-mujoco-pip", "OpenGL": "python3-opengl",
 }
 
 

@@ -23,6 +23,7 @@
   <test_depend>geometry_msgs</test_depend>
   <test_depend>sensor_msgs</test_depend>
   <test_depend>visualization_msgs</test_depend>
+  <test_depend>std_msgs</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
