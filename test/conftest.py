@@ -6,7 +6,8 @@
   share a domain either (shared domains answer each other's requests).
 - ROS logs go to a temporary folder.
 
-Fixtures: ``ros_context``, ``module_ros_context``, ``spin``, ``node_process``, ``ros_env``, ``domain_id``.
+Fixtures: ``ros_context`` (the one of ``grasp_trial.testing``), ``module_ros_context``, ``spin``,
+``node_process``, ``ros_env``, ``domain_id``.
 """
 
 from __future__ import annotations
@@ -21,6 +22,8 @@ from typing import Any
 import pytest
 from grasp_common.isolation import domain_description, isolate
 from support.processes import NodeProcess, ros_environment
+
+from grasp_trial import testing as _lab_fixtures
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN_ID = isolate()
@@ -57,28 +60,20 @@ def ros_env() -> dict[str, str]:
     return ros_environment()
 
 
-def _context() -> Iterator[Any]:
-    import rclpy
-    from rclpy.context import Context
-
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN_ID)
-    try:
-        yield ctx
-    finally:
-        rclpy.try_shutdown(context=ctx)
+@pytest.fixture(scope="session")
+def ros_domain() -> int:
+    """The ROS domain id of this test process (what ``ros_context`` uses)."""
+    return DOMAIN_ID
 
 
-@pytest.fixture
-def ros_context() -> Iterator[Any]:
-    """A fresh, initialized ``rclpy.Context`` on this process's domain, shut down afterwards."""
-    yield from _context()
+# A fresh, initialized rclpy Context on this process's domain: the fixture a lab's tests get too.
+ros_context = _lab_fixtures.ros_context
 
 
 @pytest.fixture(scope="module")
-def module_ros_context() -> Iterator[Any]:
+def module_ros_context(ros_domain: int) -> Iterator[Any]:
     """As ``ros_context``, for module-scoped fixtures (one graph shared by a module's tests)."""
-    yield from _context()
+    yield from _lab_fixtures.context_on(ros_domain)
 
 
 class Spinner:

@@ -60,18 +60,24 @@ def ros_domain() -> int:
     return _domain["id"]
 
 
-@pytest.fixture
-def ros_context(ros_domain: int) -> Iterator[Any]:
-    """A fresh, initialized ``rclpy.Context`` on this process's domain, shut down afterwards."""
+def context_on(domain: int) -> Iterator[Any]:
+    """A fresh, initialized ``rclpy.Context`` on ``domain``, shut down afterwards (``ros_context``'s body,
+    for fixtures of other scopes)."""
     import rclpy
     from rclpy.context import Context
 
     ctx = Context()
-    rclpy.init(context=ctx, domain_id=ros_domain)
+    rclpy.init(context=ctx, domain_id=domain)
     try:
         yield ctx
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+@pytest.fixture
+def ros_context(ros_domain: int) -> Iterator[Any]:
+    """A fresh, initialized ``rclpy.Context`` on this process's domain, shut down afterwards."""
+    yield from context_on(ros_domain)
 
 
 def _wait(done: Any, what: str, timeout: float) -> None:
