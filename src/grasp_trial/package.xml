@@ -25,8 +25,10 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>mcap-ros2-support</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-rosbags-pip</test_depend>
+  <test_depend>python3-mujoco-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
