@@ -77,9 +77,30 @@ def until(args: tuple[str, ...], expected: str) -> str:
 
 
 @pytest.fixture(scope="module")
-def graph(module_ros_context: Any, tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
+def module_domain() -> Iterator[int]:
+    """A ROS domain reserved for this module alone (set in os.environ while it runs): the listings and
+    the calls see only this module's nodes, never a node another test of this process left running."""
+    import os
+
+    from grasp_common.isolation import isolate
+
+    before = os.environ["ROS_DOMAIN_ID"]
+    env: dict[str, str] = {}
+    domain = isolate(env)
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    try:
+        yield domain
+    finally:
+        os.environ["ROS_DOMAIN_ID"] = before
+
+
+@pytest.fixture(scope="module")
+def graph(module_domain: int, tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
     """The planner and echo server in subprocesses (answering), a 50 Hz stream from this process."""
-    context = module_ros_context
+    from grasp_trial.testing import context_on
+
+    contexts = context_on(module_domain)
+    context = next(contexts)
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
@@ -112,12 +133,14 @@ def graph(module_ros_context: Any, tmp_path_factory: pytest.TempPathFactory) -> 
         node.destroy_node()
         assert planner.stop() == 0, planner.output()
         echo.stop()
+        contexts.close()  # shuts the context down
 
 
 def _readme_call() -> list[str]:
     """The README's ``ros2 service call`` command line, split as a shell would."""
-    text = (ROOT / "README.md").read_text()
-    line = next(ln for ln in text.splitlines() if ln.startswith("ros2 service call /grasp_planner/plan_grasp"))
+    lines = (ROOT / "README.md").read_text().splitlines()
+    line = next(ln for ln in lines if ln.startswith("ros2 service call /grasp_planner/plan_grasp"))
+    assert "ros2w" + line[len("ros2"):] in lines, "the README shows the same call with ros2w"
     return shlex.split(line)
 
 
@@ -137,8 +160,9 @@ def test_service_call_takes_the_readme_request_and_prints_yaml(graph: None) -> N
     # the same request through the library's own conversion, answered by the same node
     from grasp_planner.service import PlannerService
 
-    expected = PlannerService.from_defaults().handle(make_request(CASE_A_CENTER, CASE_A_RADIUS,
-                                                                  alpha_mode="fixed")).response
+    from grasp_interfaces.srv import PlanGrasp
+
+    expected = PlannerService.from_defaults().handle(message_from_yaml(PlanGrasp.Request, argv[-1])).response
     exp = to_dict(expected)
     assert resp["success"] is True and resp["message"] == exp["message"]
     for axis in "xyz":
