@@ -40,15 +40,6 @@ grasp_planner:
       nm_xatol: 1.0e-9                   # Nelder-Mead (method nelder-mead) tolerances
       nm_fatol: 1.0e-12
       chunk_points: 8192                 # batches run in chunks of ~this many grid points (speed only)
-      # A single plan with alpha fixed walks the d grid down from a table of the grid minima of
-      # start_table x start_table sample objects (radius, alpha) instead of evaluating all of it
-      # (0: always the whole grid; else >= 3; built once per hand, finger set and alpha bounds, ~20 ms).
-      # Results change in their last digits only: the whole grid is still evaluated below the
-      # second sampled radius (2 r_max / start_table) and in the cells where a profile may have two minima:
-      # a cell is used when each corner's slope between grid neighbours exceeds start_table_margin
-      # times its estimated interpolation error across the cell.
-      start_table: 16
-      start_table_margin: 3.0
       # The coupled formulation (same d grid and n_starts): per finger the MCP and PIP on the boundary
       # of the feasible set, found by root searches to coupled_xtol_angle; an optimum inside the limits
       # by golden-section search to coupled_xtol_interior; d (alpha) by zooming coupled_zoom_points

@@ -148,45 +148,13 @@ def test_nelder_mead_reaches_the_same_optimum() -> None:
             assert abs(a.d - b.d) < 1e-5
 
 
-@pytest.mark.parametrize("fingers, bound_deg", [
-    (("index", "middle", "ring", "little"), 30.0), (("little",), 30.0), (("index",), 68.0),
-    (("index", "middle", "ring", "little"), 86.0),
-])
-def test_the_start_table_changes_the_speed_not_the_plan(fingers: tuple[str, ...], bound_deg: float) -> None:
-    # Radii over the whole range, alphas over the bounds: every plan equals the whole grid's (to the
-    # last digits: the grid values come from two kernels). Where d profiles have two local minima
-    # (small radii with few fingers, large alphas) the table is not used; the cases that need the
-    # table's slope margin are rare: see the next test.
-    whole = replace(CFG.solver, start_table=0)
-    bounds = (-math.radians(bound_deg), math.radians(bound_deg))
-    rng = np.random.default_rng(21)
-    n, used = 300, 0
-    for r, a in zip(rng.uniform(5e-4, max_radius(HAND), n), rng.uniform(*bounds, n), strict=True):
-        axis = HAND.R_WH @ np.array([0.0, math.cos(a), math.sin(a)])
-        kw = {"alpha_mode": "fixed", "fingers": fingers, "alpha_bounds": bounds}
-        try:
-            p = plan_grasp(HAND, CENTER, axis, r, **kw)
-        except E.PlanningError as exc:
-            with pytest.raises(type(exc)):
-                plan_grasp(HAND, CENTER, axis, r, solver=whole, **kw)
-            continue
-        q = plan_grasp(HAND, CENTER, axis, r, solver=whole, **kw)
-        assert abs(p.d - q.d) < 1e-11 and abs(p.objective - q.objective) < 1e-14
-        assert np.allclose(p.joint_positions(), q.joint_positions(), rtol=0, atol=1e-9)
-        assert q.evaluations > CFG.solver.grid_d
-        used += p.evaluations < CFG.solver.grid_d
-        if r < 2.0 * max_radius(HAND) / CFG.solver.start_table:  # below the second sampled radius
-            assert p.evaluations > CFG.solver.grid_d
-    assert used >= 0.3 * n
-
-
 B86 = (-math.radians(86.0), math.radians(86.0))
 
 
 @pytest.mark.parametrize("hand, fingers, bounds, r, a, n, margin", [
-    # Found by two reviews: flat d profiles with two local minima, inside cells whose four corner
-    # profiles each have a single minimum, at most one grid step apart; all but the third lie in
-    # the first row of cells (the smallest radii), which is never used.
+    # Found by two reviews of the start table (removed, issue 12): flat d profiles with two local
+    # minima, where planning from sample objects' minima went wrong. The single plan evaluates the
+    # whole grid, as the batch does: both find the same optimum.
     (HAND, ("little",), B86, 0.0060369472273837065, -0.23699734053396693, 12, 3.0),
     (HAND, ("index", "ring"), B86, 0.006040399687485369, 0.8187463544698119, 12, 3.0),
     (HAND, ("index", "middle", "ring"), (-1.1715633919514332, -0.8908588878752105), 0.012685230882848036,
@@ -206,26 +174,25 @@ B86 = (-math.radians(86.0), math.radians(86.0))
     (replace(HAND, t=np.r_[HAND.t[0], 0.005, 0.005, 0.005]), ("index", "middle", "little"),
      (math.radians(15.5), math.radians(25.5)), 0.03068434262814641, math.radians(20.5), 16, 3.0),
 ])
-def test_two_valleys_between_unimodal_samples_keep_the_whole_grid(
+def test_two_valley_objects_single_equals_batch(
     hand: HandModel, fingers: tuple[str, ...], bounds: tuple[float, float], r: float, a: float, n: int, margin: float
 ) -> None:
     axis = hand.R_WH @ np.array([0.0, math.cos(a), math.sin(a)])
     kw = {"alpha_mode": "fixed", "fingers": fingers, "alpha_bounds": bounds}
-    whole = plan_grasp(hand, CENTER, axis, r, solver=replace(CFG.solver, start_table=0), **kw)
-    p = plan_grasp(hand, CENTER, axis, r, solver=replace(CFG.solver, start_table=n, start_table_margin=margin), **kw)
-    assert abs(p.d - whole.d) < 1e-11 and p.evaluations > CFG.solver.grid_d
+    batch = plan_batch(hand, CENTER, axis, r, **kw).plan(0)
+    p = plan_grasp(hand, CENTER, axis, r, **kw)
+    assert abs(p.d - batch.d) < 1e-9 and abs(p.objective - batch.objective) < 1e-12
+    assert p.evaluations > CFG.solver.grid_d  # the whole grid
 
 
 def test_prepare_leaves_nothing_for_the_first_request() -> None:
     from grasp_planner import planner
 
-    planner._start_table.cache_clear()
     planner._single.cache_clear()
     planner.prepare(HAND, CFG)
-    tables, singles = planner._start_table.cache_info(), planner._single.cache_info()
-    assert tables.currsize == 1
+    singles = planner._single.cache_info()
+    assert singles.currsize == 1
     plan_grasp(HAND, CENTER, UP, 0.0224, config=CFG)
-    assert planner._start_table.cache_info().misses == tables.misses
     assert planner._single.cache_info().misses == singles.misses
 
 

@@ -9,13 +9,9 @@ import numpy as np
 import pytest
 from grasp_planner.optimizer import (
     SolverOptions,
-    grid_1d,
     minimize_1d,
-    minimize_1d_descent,
-    minimize_1d_one,
     minimize_2d,
     minimize_nelder_mead,
-    unimodal_minimum,
 )
 
 KW1: dict = {"n_grid": 21, "n_starts": 2, "step": 1e-4, "xtol": 1e-10, "max_iter": 100}
@@ -42,41 +38,8 @@ KW1_ONE: dict = {"n_starts": 2, "step": 1e-4, "xtol": 1e-10, "max_iter": 100}
 
 
 def _points(f: Callable[[float], float]) -> Callable[[list[float]], list[float]]:
-    """A function of one float as minimize_1d_one / minimize_1d_descent take it (a list of points)."""
+    """A function of one float as minimize_1d_one takes it (a list of points)."""
     return lambda xs: [f(x) for x in xs]
-
-
-@pytest.mark.parametrize("f", [
-    lambda x: math.cosh(3.0 * (x - 0.37)) + 0.2 * x,  # an interior minimum
-    lambda x: x + 0.1 * x * x,  # the grid's first point
-    lambda x: -x,  # the grid's last point
-])
-def test_the_descent_equals_the_whole_grid_from_every_start(f: Callable[[float], float]) -> None:
-    fun, X = _points(f), grid_1d(-1.0, 1.0, 21)
-    grid = minimize_1d_one(fun, X, fun(X), -1.0, 1.0, **KW1_ONE)
-    j_min = unimodal_minimum(fun(X))
-    assert j_min is not None
-    for j0 in range(-2, 23):  # out-of-range guesses are clamped
-        m = minimize_1d_descent(fun, X, j0, -1.0, 1.0, **KW1_ONE)
-        assert m is not None
-        assert (m.x, m.f, m.iterations) == (grid.x, grid.f, grid.iterations)
-        # The guess and its neighbours, one point per step down the grid (the last step onto an end
-        # of the grid is free), then 3 per stencil: never more than the whole grid's.
-        steps = abs(j_min - min(max(j0, 1), 19)) - (j_min in (0, 20))
-        assert m.evaluations == 3 + steps + 3 * m.iterations <= grid.evaluations
-
-
-def test_the_descent_leaves_what_needs_the_whole_grid() -> None:
-    X = grid_1d(-1.0, 1.0, 21)
-    two = _points(lambda x: (x * x - 0.5) ** 2)  # two valleys, a hump at 0 (X[10])
-    assert unimodal_minimum(two(X)) is None
-    assert minimize_1d_descent(two, X, 10, -1.0, 1.0, **KW1_ONE) is None  # a local maximum
-    holed = _points(lambda x: math.inf if 0.2 < x < 0.4 else (x - 0.5) ** 2)
-    assert minimize_1d_descent(holed, X, 8, -1.0, 1.0, **KW1_ONE) is None  # walks into an infeasible point
-    tied = _points(lambda x: round(abs(x - 0.05), 6))  # X[10] = 0 and X[11] = 0.1 tie at the minimum
-    assert unimodal_minimum(tied(X)) is None
-    assert minimize_1d_descent(tied, X, 3, -1.0, 1.0, **KW1_ONE) is None
-    assert unimodal_minimum([math.inf] * 5) is None and unimodal_minimum([3.0, 2.0, 1.0]) == 2
 
 
 def test_1d_picks_the_global_of_two_basins() -> None:
@@ -129,7 +92,7 @@ def test_2d_with_fixed_alpha_reduces_to_1d() -> None:
 
 OPTS: dict = {"grid_d": 21, "grid_alpha": 11, "n_starts": 2, "fd_step_d": 1e-4, "fd_step_alpha": 1e-4,
               "xtol_d": 1e-10, "xtol_alpha": 1e-10, "max_iter": 100, "method": "nelder-mead", "nm_xatol": 1e-10,
-              "nm_fatol": 1e-14, "chunk_points": 4096, "start_table": 0, "start_table_margin": 3.0}
+              "nm_fatol": 1e-14, "chunk_points": 4096}
 
 
 def test_nelder_mead_agrees() -> None:
@@ -145,8 +108,8 @@ def test_nelder_mead_agrees() -> None:
 
 
 def test_solver_options_are_validated() -> None:
-    for key, bad in (("method", "simplex"), ("start_table", 1), ("start_table", 2), ("fd_step_d", 0.0),
-                     ("start_table_margin", -1.0), ("start_table_margin", math.nan)):
+    for key, bad in (("method", "simplex"), ("fd_step_d", 0.0), ("xtol_d", math.nan)):
         with pytest.raises(ValueError, match=key):
             SolverOptions(**{**OPTS, key: bad})
-    SolverOptions(**{**OPTS, "start_table": 3})
+    with pytest.raises(ValueError, match="grid_d"):
+        SolverOptions(**{**OPTS, "grid_d": 2})

@@ -16,9 +16,8 @@ stencil at once. Infeasible points are ``+inf`` (an extreme barrier): the method
   grid points, one problem at a time; slower, kept for comparison and as a cross-check.
 - :func:`minimize_1d_one` and :func:`minimize_2d_one`: :func:`minimize_1d` and :func:`minimize_2d`
   for one problem in Python scalars (a single plan: a few dozen points, where numpy's per-call
-  overhead would dominate). :func:`minimize_1d_descent` is :func:`minimize_1d_one` for a grid
-  profile with a single local minimum: it walks the grid down from a guess (the planner's table
-  of sample objects) instead of evaluating all of it, and ends in the same start.
+  overhead would dominate). Both evaluate the whole grid (an earlier table of sample objects'
+  minima, used to skip most of it, rested on sampling and was removed: issue 12).
 
 Both Newton methods take their first step from the grid's own differences (the grid parabola's
 vertex); if that step is rejected they sample the start itself for local derivatives. A Newton
@@ -68,18 +67,6 @@ class SolverOptions:
     chunk_points : int
         Batches are solved in chunks of about this many grid points per vectorized call (the
         temporaries then stay in the CPU cache); it changes speed, not results.
-    start_table : int
-        A single plan with alpha fixed finds the grid's minimum by :func:`minimize_1d_descent`
-        from a table of the grid minima of ``start_table`` x ``start_table`` sample objects over
-        radius and alpha, instead of evaluating the whole grid; 0 always evaluates the whole grid,
-        else at least 3. It changes speed, and results only in their last digits: the whole grid
-        is still evaluated below the second sampled radius (``2 r_max / start_table``) and in the
-        table's cells where a profile may have more than one local minimum (see
-        ``start_table_margin``).
-    start_table_margin : float
-        A cell of the table is used when, at its corners, every slope of the d profile between
-        grid neighbours (away from the minimum) exceeds this many times the slope's estimated
-        error of bilinear interpolation across the cell (from second differences of the samples).
     """
 
     grid_d: int
@@ -94,17 +81,14 @@ class SolverOptions:
     nm_xatol: float
     nm_fatol: float
     chunk_points: int
-    start_table: int
-    start_table_margin: float
 
     def __post_init__(self) -> None:
-        if (self.grid_d < 3 or self.grid_alpha < 1 or self.n_starts < 1 or self.max_iter < 1 or self.chunk_points < 1
-                or not (self.start_table == 0 or self.start_table >= 3)):
+        if self.grid_d < 3 or self.grid_alpha < 1 or self.n_starts < 1 or self.max_iter < 1 or self.chunk_points < 1:
             raise ValueError(
-                "solver options: grid_d >= 3, grid_alpha >= 1, n_starts >= 1, max_iter >= 1, chunk_points >= 1 and "
-                "start_table 0 or >= 3 are required"
+                "solver options: grid_d >= 3, grid_alpha >= 1, n_starts >= 1, max_iter >= 1 and chunk_points >= 1 "
+                "are required"
             )
-        for name in ("fd_step_d", "fd_step_alpha", "xtol_d", "xtol_alpha", "nm_xatol", "nm_fatol", "start_table_margin"):
+        for name in ("fd_step_d", "fd_step_alpha", "xtol_d", "xtol_alpha", "nm_xatol", "nm_fatol"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"solver options: {name} must be a positive number, got {v!r}")
@@ -557,19 +541,6 @@ def _local_minima(F: list[float]) -> list[int]:
     return mins
 
 
-def unimodal_minimum(F: list[float]) -> int | None:
-    """The index of a grid profile's only local minimum (as :func:`minimize_1d_one` finds them),
-    None if it has none or several, or ties with a neighbour (the profiles for which
-    :func:`minimize_1d_descent` equals :func:`minimize_1d_one` from any start)."""
-    mins = _local_minima(F)
-    if len(mins) != 1:
-        return None
-    j = mins[0]
-    if (j > 0 and F[j - 1] == F[j]) or (j < len(F) - 1 and F[j + 1] == F[j]):
-        return None
-    return j
-
-
 def minimize_1d_one(
     fun: Callable[[list[float]], list[float]], X: list[float], F: list[float], lo: float, hi: float, *,
     n_starts: int, step: float, xtol: float, max_iter: int,
@@ -587,52 +558,6 @@ def minimize_1d_one(
     idx = mins[:k] + [mins[0] if mins else 0] * (k - min(k, len(mins)))
     nbrs = [(F[j - 1] if j > 0 else _INF, F[j], F[j + 1] if j < n - 1 else _INF) for j in idx]
     return _refine_1d_one(fun, X, idx, nbrs, len(mins), lo, hi, step, xtol, max_iter, n)
-
-
-def minimize_1d_descent(
-    fun: Callable[[list[float]], list[float]], X: list[float], j0: int, lo: float, hi: float, *,
-    n_starts: int, step: float, xtol: float, max_iter: int,
-) -> ScalarMinimum | None:
-    """:func:`minimize_1d_one` for a grid profile with a single local minimum, found by descent from ``j0``.
-
-    Instead of the whole grid ``X = grid_1d(lo, hi, n)`` it evaluates ``X[j0]`` and its neighbours,
-    then walks the grid downhill one point at a time to a local minimum. When the profile's only
-    local minimum (in :func:`_local_minima`'s sense) is that one, the refinement starts from the
-    same point with the same neighbour values as :func:`minimize_1d_one`'s, and the result is the
-    same; ``evaluations`` counts only the points evaluated. Returns None, so that the caller
-    evaluates the whole grid, when the walk meets an infeasible point or a point above both of its
-    neighbours (a local maximum), or ends in a tie with a neighbour.
-    """
-    n = len(X)
-    if n < 3:
-        return None
-    j = min(max(j0, 1), n - 2)
-    fl, f, fr = fun([X[j - 1], X[j], X[j + 1]])
-    evals = 3
-    while True:
-        if not (-_INF < fl < _INF and -_INF < f < _INF and -_INF < fr < _INF):
-            return None  # infeasible: the grid may have several feasible pieces
-        if fl < f:
-            if fr < f:
-                return None  # a local maximum: more than one local minimum
-            if j == 1:  # the grid's first point, below its neighbour: a minimum
-                j, fl, f, fr = 0, _INF, fl, f
-                break
-            j, fr, f = j - 1, f, fl
-            fl = fun([X[j - 1]])[0]
-        elif fr < f:
-            if j == n - 2:  # the grid's last point
-                j, fl, f, fr = n - 1, f, fr, _INF
-                break
-            j, fl, f = j + 1, f, fr
-            fr = fun([X[j + 1]])[0]
-        else:
-            break
-        evals += 1
-    if f == fl or f == fr:
-        return None  # a tie: the whole grid would list two adjacent local minima
-    k = min(n_starts, n)
-    return _refine_1d_one(fun, X, [j] * k, [(fl, f, fr)] * k, 1, lo, hi, step, xtol, max_iter, evals)
 
 
 def _refine_1d_one(

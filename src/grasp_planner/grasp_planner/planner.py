@@ -55,12 +55,10 @@ from grasp_planner.optimizer import (
     grid_1d,
     grid_2d,
     minimize_1d,
-    minimize_1d_descent,
     minimize_1d_one,
     minimize_2d,
     minimize_2d_one,
     minimize_nelder_mead,
-    unimodal_minimum,
 )
 from grasp_planner.settings import ALPHA_MODES, FORMULATIONS, PlannerConfig, default_planner_config, file_version
 from grasp_planner.wrapping import (
@@ -628,13 +626,11 @@ def _resolve(
 
 def prepare(hand: HandModel | None = None, config: PlannerConfig | None = None) -> None:
     """Compute once what the first single plan with ``config``'s defaults (the file's when None) would:
-    the hand's largest radius, the single-object constants and, with alpha fixed, the start table
-    (about 25 ms), so that a service's first request with those defaults takes no longer than the
-    next ones (a request naming other fingers or alpha bounds builds its own table once)."""
-    hd, cfg, mode, bounds, fs, enf, s = _resolve(hand, config, None, None, None, None, None)
-    ctx = _single(hd, fs, s.grid_d, cfg.limit_tolerance)
-    if mode == "fixed" and s.start_table and s.method == "newton" and not enf:
-        _start_table(ctx, bounds[0], bounds[1], s.start_table, s.start_table_margin)
+    the hand's largest radius and the single-object constants, so that a service's first request
+    with those defaults takes no longer than the next ones."""
+    hd, cfg, _, _, fs, _, s = _resolve(hand, config, None, None, None, None, None)
+    max_radius(hd)
+    _single(hd, fs, s.grid_d, cfg.limit_tolerance)
 
 
 def plan_batch(
@@ -798,10 +794,7 @@ def plan_grasp(
     The same plan as ``plan_batch(...).plan(0)`` (equal within a few units in the last place):
     the Newton method without enforced limits runs a single-object path (Python scalars and a
     few numpy calls, the same grid, starts and iterations); everything else, and every request
-    that raises, goes through :func:`plan_batch`. With alpha fixed, that path finds the grid's
-    minimum by walking down the grid from a table of sample objects' minima
-    (:attr:`SolverOptions.start_table`) where the grid has a single local minimum, so its
-    ``evaluations`` count only the points it evaluated (typically 6 instead of 44).
+    that raises, goes through :func:`plan_batch`.
 
     Raises
     ------
@@ -879,92 +872,6 @@ def _single(hand: HandModel, fingers: tuple[str, ...], grid_d: int, limit_tolera
     )
 
 
-@dataclass(frozen=True, eq=False)
-class _StartTable:
-    """The d grid's minimum (its index) for sample objects: radii ``r_max i / n`` (i = 1..n) and alphas
-    ``linspace(a_lo, a_hi, n)``, and which cells of four neighbouring samples are usable (see
-    :func:`_start_table`; :attr:`SolverOptions.start_table`)."""
-
-    r_max: float
-    a_lo: float
-    a_hi: float
-    j: tuple[tuple[int, ...], ...]  # [radius][alpha]; -1: no single local minimum
-    usable: tuple[tuple[bool, ...], ...]  # [radius cell][alpha cell]
-
-    def guess(self, r: float, alpha: float) -> int | None:
-        """The grid index of the minimum of the sample object nearest to ``(r, alpha)``; None (evaluate
-        the whole grid) in a cell that is not usable and below the second sampled radius."""
-        n = len(self.j)
-        u = r * n / self.r_max - 1.0  # the radius in sample steps from the first sample
-        if not u >= 0.0:
-            return None
-        v = (alpha - self.a_lo) / (self.a_hi - self.a_lo) * (n - 1) if self.a_hi > self.a_lo else 0.0
-        i = min(int(u), n - 2)
-        k = min(max(int(v), 0), n - 2)
-        if not self.usable[i][k]:
-            return None
-        return self.j[i + 1 if u - i > 0.5 else i][k + 1 if v - k > 0.5 else k]
-
-
-@lru_cache(maxsize=16)
-def _start_table(ctx: _Single, a_lo: float, a_hi: float, n: int, margin: float) -> _StartTable:
-    """The :class:`_StartTable` of ``n`` x ``n`` sample objects for ``ctx``'s hand and fingers.
-
-    A cell is usable when every object inside it has a d profile with a single local minimum,
-    at most one grid step from its corners' minima, as far as a first-order argument tells:
-
-    - each corner's profile is feasible everywhere and has a single local minimum, and the
-      corners' minima lie at most one grid step apart (a band of at most one grid interval where
-      the slope between grid neighbours may change sign inside the cell);
-    - outside that band, the slopes between grid neighbours have the same sign at all four
-      corners (they do, by the above), and their smallest magnitude exceeds ``margin`` times the
-      error of interpolating the slope bilinearly across the cell, estimated from the slopes'
-      second differences along radius and alpha at the corners (one-sided at the table's edges).
-
-    - the object at the cell's centre has a single local minimum, inside the band (a second
-      review found a thin-linked hand whose minimum wanders out of the band and back inside a cell
-      that passed the tests above: the slopes are only piecewise smooth in the radius).
-
-    - the hand's kernel needs no clamp (``PointKernel.no_clamp``: t0 > t1 > t2 with margin); with
-      t1 == t2 the profiles are kinked in the radius and the review found two-valley cells that
-      passed every test above.
-
-    So a flat profile, or one whose minimum jumps between two valleys (small radii with few
-    fingers, large alphas), keeps the whole grid. The first row of cells (radii ``r_max / n`` to
-    ``2 r_max / n``) is never used: the profiles change fastest with the radius there, and its
-    error estimate along the radius is one-sided (reviews found objects in two valleys there that
-    passed the test above with narrow alpha bounds). ``n >= 3``.
-    """
-    alphas = np.linspace(a_lo, a_hi, n).tolist()
-    F = np.array([[FixedAlphaObjective(ctx.K, a, ctx.r_max * i / n).values(ctx.Xc) for a in alphas]
-                  for i in range(1, n + 1)])  # (n, n, grid)
-    feasible = np.isfinite(F).all(-1)
-    j = [[unimodal_minimum(F[i, k].tolist()) if feasible[i, k] else None for k in range(n)] for i in range(n)]
-    m = np.clip(np.arange(n), 1, n - 2)
-    with np.errstate(invalid="ignore"):  # inf - inf in infeasible profiles: those cells are not usable anyway
-        S = np.diff(F, axis=-1)  # slopes between grid neighbours (n, n, grid - 1)
-        err = (np.abs(S[m - 1] - 2.0 * S[m] + S[m + 1]) + np.abs(S[:, m - 1] - 2.0 * S[:, m] + S[:, m + 1])) / 8.0
-    usable = []
-    for i in range(n - 1):
-        row = []
-        for k in range(n - 1):
-            corners = [c for c in (j[i][k], j[i][k + 1], j[i + 1][k], j[i + 1][k + 1]) if c is not None]
-            ok = ctx.K.no_clamp and i > 0 and len(corners) == 4 and max(corners) - min(corners) <= 1
-            if ok:
-                outside = np.r_[0:min(corners), max(corners):S.shape[-1]]
-                slope = np.abs(S[i:i + 2, k:k + 2, outside]).reshape(4, -1).min(0)
-                bound = err[i:i + 2, k:k + 2, outside].reshape(4, -1).max(0)
-                ok = bool(np.all(slope > margin * bound))
-            if ok:  # and the object at the cell's centre has a single minimum inside the band
-                c = unimodal_minimum(FixedAlphaObjective(ctx.K, 0.5 * (alphas[k] + alphas[k + 1]),
-                                                         ctx.r_max * (i + 1.5) / n).values(ctx.Xc).tolist())
-                ok = c is not None and min(corners) <= c <= max(corners)
-            row.append(ok)
-        usable.append(tuple(row))
-    return _StartTable(ctx.r_max, a_lo, a_hi, tuple(tuple(-1 if c is None else c for c in row) for row in j),
-                       tuple(usable))
-
-
 @lru_cache(maxsize=16)
 def _grid_2d(
     K: PointKernel, d_lo: float, d_hi: float, a_lo: float, a_hi: float, n_d: int, n_a: int
@@ -1023,13 +930,8 @@ def _plan_one(
     K = ctx.K
     if mode == "fixed":
         obj = FixedAlphaObjective(K, alpha_obj, r)
-        j0 = (_start_table(ctx, bounds[0], bounds[1], s.start_table, s.start_table_margin).guess(r, alpha_obj)
-              if s.start_table else None)
-        m1 = None if j0 is None else minimize_1d_descent(
-            obj, ctx.X, j0, d_lo, d_hi, n_starts=s.n_starts, step=s.fd_step_d, xtol=s.xtol_d, max_iter=s.max_iter)
-        m = m1 if m1 is not None else minimize_1d_one(
-            obj, ctx.X, obj.values(ctx.Xc).tolist(), d_lo, d_hi, n_starts=s.n_starts, step=s.fd_step_d,
-            xtol=s.xtol_d, max_iter=s.max_iter)
+        m = minimize_1d_one(obj, ctx.X, obj.values(ctx.Xc).tolist(), d_lo, d_hi, n_starts=s.n_starts,
+                            step=s.fd_step_d, xtol=s.xtol_d, max_iter=s.max_iter)
         d, alpha = m.x, alpha_obj
     else:
         D, A, terms = _grid_2d(K, d_lo, d_hi, bounds[0], bounds[1], s.grid_d, s.grid_alpha)

@@ -114,7 +114,6 @@ class PlannerConfig:
                 xtol_alpha=num("solver.xtol_alpha", True), max_iter=integer("solver.max_iter"),
                 method=str(get("solver.method")), nm_xatol=num("solver.nm_xatol", True),
                 nm_fatol=num("solver.nm_fatol", True), chunk_points=integer("solver.chunk_points"),
-                start_table=integer("solver.start_table"), start_table_margin=num("solver.start_table_margin", True),
             )
             coupled = CoupledOptions(
                 xtol_angle=num("solver.coupled_xtol_angle", True), xtol_interior=num("solver.coupled_xtol_interior", True),
