@@ -48,7 +48,7 @@ def test_valid_arguments_pass_and_are_handed_on_unchanged(defaults: dict[str, di
 @pytest.mark.parametrize(("ros", "message"), [
     (["-p", "kp:=abc"], "parameter 'kp' of manus_driver must be a double like its default 800.0, got 'abc' (string)"),
     (["-p", "manus_driver:state_timeout:=1"], "parameter 'state_timeout' of manus_driver must be a double like its "
-                                              "default 0.1, got 1 (integer) (write 1.0)"),
+                                              "default 0.2, got 1 (integer) (write 1.0)"),
     (["-p", "trigger:=[1, 2]"], "parameter 'trigger' of dlr_hand_driver must be a string"),
     (["-p", "state_timout:=0.3"], "parameter 'state_timout' is not a parameter of any node of this trial"),
     (["-p", "grasp_planner:state_timeout:=0.3"], "parameter 'state_timeout' is not a parameter of node 'grasp_planner'"),
@@ -111,8 +111,8 @@ def test_a_value_the_node_refuses_fails_the_ready_phase_with_its_reason(tmp_path
                           "--isolated", "--ros-args", "-p", "state_timeout:=-1.0"],
                          capture_output=True, text=True, timeout=180)
     assert res.returncode == 1, res.stdout + res.stderr
-    assert ("FAILED in phase 'ready': a node could not start: parameter 'state_timeout' must be a positive number, "
-            "got -1.0") in res.stderr
+    assert ("FAILED in phase 'ready': a node could not start: parameter 'state_timeout' must be a finite number "
+            "in [0.01, 2] s, got -1.0") in res.stderr
     assert "Traceback" not in res.stderr
     start = next(line for line in res.stderr.splitlines() if line.startswith("[start]"))
     assert "ROS_DOMAIN_ID=" in start and "(isolated)" in start   # others can watch the run's domain
@@ -128,7 +128,7 @@ def test_ros_args_reach_the_node_processes(tmp_path: Path) -> None:
     assert report["failed_phase"] == "ready"
     assert "manus_driver" in report["message"]
     log = (out / "logs" / "manus_driver.log").read_text()
-    assert "parameter 'state_timeout' must be a positive number, got -1.0" in log
+    assert "parameter 'state_timeout' must be a finite number in [0.01, 2] s, got -1.0" in log
     assert "Traceback" not in log
 
 
