@@ -54,6 +54,7 @@ def test_a_hardware_trial_against_the_reference_bridge(node_process: Any, tmp_pa
     # a final tolerance to match; the contract, not the control quality, is under test here.
     params = tmp_path / "loaded_machine.yaml"
     params.write_text("/**:\n  ros__parameters:\n    state_timeout: 2.0\n    max_saturation_time: 10.0\n"
+                      "    max_stamp_lead: 2.0\n"
                       "manus_driver:\n  ros__parameters:\n    success_tolerance: 0.01\n    path_tolerance: 0.5\n"
                       "dlr_hand_driver:\n  ros__parameters:\n    path_tolerance: 3.0\n")
     code = main(["--hardware", "--case", "A", "--output", str(out), "--quiet", "--params-file", str(params)])
@@ -71,7 +72,7 @@ def test_a_hardware_trial_against_the_reference_bridge(node_process: Any, tmp_pa
     assert not [p for p in _nulls(report) if p != ".failed_phase"], _nulls(report)
     assert report["arm"]["final_error_mm"] < 10.0 and report["cmc"]["error_mm"] < 10.0
     # the plot's data: the quintic drawn from where the driver's line began, the driver's own error
-    data = load_trial_data(out / "trial.mcap")
+    data = load_trial_data(out / "trial")
     tr = arm_tracking(data, load_arm())
     assert 0.0 <= tr["t"][0] < 0.05 and tr["t"][-1] < 10.0
     start, target = data.events["reach_result"]["start_position"], data.events["reach_goal"]["target"]
