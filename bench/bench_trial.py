@@ -38,6 +38,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="one repetition per configuration")
     parser.add_argument("--repeat", type=int, default=3, help="repetitions per configuration (default 3)")
+    parser.add_argument("--engines", action="store_true",
+                        help="only the engine rows (EventsExecutor: builtin, mujoco, mujoco + hold)")
     args = parser.parse_args(argv)
     repeat = 1 if args.quick else args.repeat
     configs = [("in-process, EventsExecutor, builtin", ["--executor", "events", "--engine", "builtin", "--no-hold"]),
@@ -46,6 +48,8 @@ def main(argv: list[str] | None = None) -> int:
                ("in-process, SingleThreadedExecutor, builtin", ["--executor", "single", "--engine", "builtin",
                                                                 "--no-hold"]),
                ("one process per node, builtin", ["--processes", "--engine", "builtin", "--no-hold"])]
+    if args.engines:
+        configs = configs[:3]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for label, extra in configs:
@@ -70,9 +74,9 @@ def main(argv: list[str] | None = None) -> int:
     mujoco, hold = rows[1][2] / base, rows[2][6] - rows[1][6]
     print(f"\nTarget: a 4.2 s trial in < 1.5 s wall in-process: {'met' if base < 1.5 else 'NOT met'} "
           f"(motion {base:.2f} s median with the EventsExecutor, {rows[0][4]:.2f}x real time). "
-          f"Ratios in this run: SingleThreadedExecutor {rows[3][2] / base:.2f}x, one process per node "
-          f"{rows[4][2] / base:.2f}x the EventsExecutor's motion wall time. Whole command = start-up, trial, "
-          "shutdown and report.\n"
+          + (f"Ratios in this run: SingleThreadedExecutor {rows[3][2] / base:.2f}x, one process per node "
+             f"{rows[4][2] / base:.2f}x the EventsExecutor's motion wall time. " if len(rows) > 3 else "")
+          + "Whole command = start-up, trial, shutdown and report.\n"
           f"Engines: the motion on mujoco takes {mujoco:.2f}x the builtin engine's wall time (target <= 1.10: "
           f"{'met' if mujoco <= 1.10 else 'NOT met'}); the hold phase adds {hold:.2f} s of wall time to the "
           f"whole trial (target <= 3 s: {'met' if hold <= 3.0 else 'NOT met'}).")

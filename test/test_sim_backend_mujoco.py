@@ -33,7 +33,7 @@ def test_model_is_built_from_the_yaml_files_and_its_mjcf_loads_in_mujoco() -> No
     assert {"shoulder", "elbow", "wrist1", "wrist2", "object"} <= names
     assert all(f"{f}_{k}" in names for f in ("index", "middle", "ring", "little") for k in ("abd", "mcp", "pip", "dip"))
     assert m.nu == 2 + 16 and m.neq == 2 + 4          # wrist couplings, DIP = PIP
-    assert m.opt.noslip_iterations == 20
+    assert sim.settings.noslip_iterations == 20 and m.opt.noslip_iterations == 0   # on while the hand holds
     pip = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "index_pip")
     np.testing.assert_allclose(m.jnt_range[pip], np.radians([5.0, 65.0]))   # radians, not degrees
     # the start state is the builtin engine's: same arm angles, the hand's CMC at the arm model's
@@ -82,6 +82,7 @@ def test_contacts_lie_on_the_object_surface_with_positive_forces() -> None:
         assert abs(radial - CASE_A) < 1e-3 or c.finger == "palm", c
         assert c.normal_force > 0.0 and c.penetration < 2e-3, c
     assert sum(c.normal_force for c in contacts) > 5.0
+    assert sim.model.opt.noslip_iterations == 20          # the no-slip solver runs while the hand holds
 
 
 def _grasped(friction: float) -> tuple[MujocoEngine, dict]:

@@ -19,6 +19,8 @@ Model (world frame W, SI units, radians):
   posture, as fixed capsules from ``mujoco.thumb_base``. The hand's own geoms never collide with
   each other (neighbouring capsules overlap), only with the object. Gravity is compensated on the
   robot (its joints are torque-controlled as by the builtin engine) and acts on the object;
+- MuJoCo's no-slip solver (``mujoco.noslip_iterations``) runs only while the hand touches the object
+  (without it a held object creeps out; alone on its table the object does not need it);
 - the cylinder, a free body of ``object.mass`` and ``object.friction``, standing on a table (a
   box that touches only the object; ``mujoco.table`` removes it), or welded to the world with
   ``mujoco.object_fixed``.
@@ -32,7 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import mujoco
 import numpy as np
@@ -352,6 +354,7 @@ class MujocoEngine:
         for f in range(len(LONG_FINGERS)):
             qpos[self._hand_q[f]] = [hq[0], hq[1], hq[2], hq[2]]
         mujoco.mj_forward(self.model, self.data)
+        self._update_noslip()
 
     # -- model ------------------------------------------------------------------------------------
     def _build(self, cylinder: Cylinder, settings: MujocoSettings) -> None:
@@ -435,7 +438,10 @@ class MujocoEngine:
         else:
             d.qpos[:keep], d.qvel[:keep] = old_d.qpos[:keep], old_d.qvel[:keep]
             d.qacc_warmstart[:keep] = old_d.qacc_warmstart[:keep]
+        if self._object_body >= 0:
+            d.xfrc_applied[self._object_body, :3] = self._force
         mujoco.mj_forward(self.model, d)
+        self._update_noslip()
 
     movable_object = True
 
@@ -477,32 +483,45 @@ class MujocoEngine:
         if not np.all(np.isfinite(f)):
             raise ValueError(f"object force must be finite, got {f.tolist()}")
         self._force = f
+        if self._object_body >= 0:
+            self.data.xfrc_applied[self._object_body, :3] = f
 
     def step(self, n: int, arm_tau: ArrayLike | None = None, hand_tau20: ArrayLike | None = None) -> None:
         """Advance ``n`` physics steps with the given torques held (None: keep the previous ones)."""
         if self._failure is not None:
             return
-        lim = self._dyn.arm_limits
         if arm_tau is not None:
-            t1, t2 = (float(x) for x in np.asarray(arm_tau, dtype=float).reshape(2))
-            self.arm_tau = (min(max(t1, -lim[0]), lim[0]), min(max(t2, -lim[1]), lim[1]))
+            lim1, lim2 = self._dyn.arm_limits
+            t = cast("tuple[float, float]", arm_tau)   # (2,): a tuple or an array
+            t1, t2 = float(t[0]), float(t[1])
+            self.arm_tau = (min(max(t1, -lim1), lim1), min(max(t2, -lim2), lim2))
         if hand_tau20 is not None:
             self.hand_tau20 = np.clip(np.asarray(hand_tau20, dtype=float).reshape(-1), -self._limit20, self._limit20)
         m, d = self.model, self.data
-        d.ctrl[0], d.ctrl[1] = self.arm_tau
-        d.ctrl[2:] = self.hand_tau20[4:]
-        if self._object_body >= 0:
-            d.xfrc_applied[self._object_body, :3] = self._force
+        ctrl = d.ctrl
+        ctrl[0], ctrl[1] = self.arm_tau
+        ctrl[2:] = self.hand_tau20[4:]
         if n <= 0:
             return
         qpos, qvel = d.qpos.copy(), d.qvel.copy()
+        t_end = d.time + (n - 0.5) * self.dt
         mujoco.mj_step(m, d, nstep=n)
         self.steps += n
-        if any(d.warning[w].number for w in _WARNINGS) or not np.isfinite(d.qacc).all():
-            # MuJoCo resets the data of an unstable model: keep the last good state instead, frozen.
+        # An unstable model (NaN, Inf or huge values) is reset by MuJoCo, time included: keep the last
+        # good state instead, frozen.
+        if d.time < t_end or not np.isfinite(d.qacc).all():
             d.qpos[:], d.qvel[:] = qpos, qvel
             mujoco.mj_forward(m, d)
             self._fail(d)
+        else:
+            self._update_noslip()
+
+    def _update_noslip(self) -> None:
+        """No-slip iterations only while the hand touches the object (they keep a held object from
+        creeping; an object alone on the table does not need them, and they cost half the step)."""
+        m, d = self.model, self.data
+        held = d.ncon > 0 and bool(np.any(m.geom_contype[d.contact.geom] & _HAND_GROUP))
+        m.opt.noslip_iterations = self.settings.noslip_iterations if held else 0
 
     def _fail(self, d: Any) -> None:
         names = [str(w).rsplit(".", 1)[-1] for w in _WARNINGS if d.warning[w].number]
@@ -602,6 +621,7 @@ class MujocoEngine:
         mujoco.mj_setState(self.model, self.data, values, mujoco.mjtState.mjSTATE_INTEGRATION)
         self.hand_tau20, self._force = tau20.copy(), force.copy()
         mujoco.mj_forward(self.model, self.data)
+        self._update_noslip()
 
 
 def hand_dynamics_from_parameters(p: dict[str, Any], arm: ArmModel) -> _Dynamics:
