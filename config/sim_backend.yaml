@@ -98,7 +98,7 @@ sim_backend:
     # The trial sets these from its own hold_time, pull_rate, pull_max, slip_threshold (trial.yaml).
     hold:
       hold_time: 1.0            # s of sim time under gravity alone (the table removed)
-      pull_rate: 50.0           # N/s, the ramp of the pull force on the object's centre
+      pull_rate: 80.0           # N/s, the ramp of the pull force on the object's centre
       pull_max: 40.0            # N, a pull ends here without a slip
       slip_threshold: 0.002     # m of displacement relative to the palm that counts as a slip
       sample_every: 1           # record every Nth control cycle's (force, displacement)

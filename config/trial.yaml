@@ -51,7 +51,7 @@ trial_executive:
     hold:
       enabled: true
       hold_time: 1.0                 # s of sim time under gravity alone (the table removed)
-      pull_rate: 50.0                # N/s, the ramp of the pull on the object's centre
+      pull_rate: 80.0                # N/s, the ramp of the pull on the object's centre
       pull_max: 40.0                 # N: a pull ends here without a slip
       slip_threshold: 0.002          # m of displacement relative to the palm that counts as a slip
       service: /sim_backend/hold_test

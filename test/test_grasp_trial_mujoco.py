@@ -75,9 +75,9 @@ def test_mujoco_lockstep_trials_are_bit_identical(mujoco_case_a: tuple[int, Path
 
 
 def test_an_unstable_model_fails_the_trial_in_its_phase_with_the_reason(tmp_path: Path) -> None:
-    # Finger inertias a million times too small: the hand's PD (2 ms loop) makes the fingers blow up.
+    # A finite but absurd gravity on the object: MuJoCo's first step of the reach blows up.
     code = main(["--case", "A", "--output", str(tmp_path), "--quiet", "--no-plots", "--ros-args", "-p",
-                 "sim_backend:hand_inertia:=[5.0e-10, 5.0e-10, 3.0e-10, 1.0e-10]"])
+                 "sim_backend:mujoco.gravity:=[0.0, 0.0, -1.0e+11]"])
     report = json.loads((tmp_path / "report.json").read_text())
     assert code == 1 and report["status"] == "failed"
-    assert report["failed_phase"] in ("reach", "grasp") and "unstable" in report["message"], report["message"]
+    assert report["failed_phase"] == "reach" and "unstable" in report["message"], report["message"]
