@@ -51,19 +51,20 @@ def main(argv: list[str] | None = None) -> int:
     if args.engines:
         configs = configs[:3]
     rows = []
+    results: dict[str, list[tuple[dict, float]]] = {label: [] for label, _ in configs}
     with tempfile.TemporaryDirectory() as tmp:
-        for label, extra in configs:
-            motion, walls, totals = [], [], []
-            for k in range(repeat):
-                report, total = _run(extra, Path(tmp) / f"{len(rows)}-{k}")
-                run = report["run"]
-                motion.append(run["motion_wall_s"])
-                walls.append(run["wall_s"])
-                totals.append(total)
-            run = report["run"]
+        # Round robin over the configurations: a load that drifts during the run touches every row alike.
+        for k in range(repeat):
+            for i, (label, extra) in enumerate(configs):
+                results[label].append(_run(extra, Path(tmp) / f"{i}-{k}"))
+        for label, _ in configs:
+            runs = [r["run"] for r, _ in results[label]]
+            motion = [r["motion_wall_s"] for r in runs]
+            run = runs[-1]
             m = statistics.median(motion)
             rows.append((label, run["motion_sim_s"], m, min(motion), run["motion_sim_s"] / m, run["trial_time_s"],
-                         statistics.median(walls), statistics.median(totals)))
+                         statistics.median(r["wall_s"] for r in runs),
+                         statistics.median(t for _, t in results[label])))
             print(f"  {label}: motion {m:.2f} s wall", file=sys.stderr, flush=True)
     print("| configuration | motion sim (s) | motion wall, median (s) | best (s) | real-time factor "
           "| whole trial sim (s) | whole trial wall (s) | whole command (s) |")
