@@ -22,6 +22,7 @@ holds where the arm is. All the control logic lives in :mod:`manus_driver.reach`
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 import time
@@ -31,6 +32,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point
 from grasp_common.arm_model import load_arm
+from grasp_common.config import node_parameters
 from grasp_common.loop_timing import LoopTiming
 from grasp_common.ros import (
     STATE_QOS,
@@ -41,13 +43,20 @@ from grasp_common.ros import (
     run_node,
     stamp_to_ns,
 )
+from grasp_common.runtime_params import check_changes
+from grasp_common.safety import SafetyLimits, SafetySupervisor
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from grasp_interfaces.action import Reach
-from manus_driver.reach import Cycle, Outcome, ReachController, ReachSettings
+from manus_driver.params import RUNTIME, settings_changes
+from manus_driver.reach import Cycle, Outcome, ReachController, ReachSettings, state_problem
 
 PARAMS_FILE = "manus_driver.yaml"
 NODE_NAME = "manus_driver"
@@ -62,12 +71,19 @@ class ManusDriverNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        p = declare_from_yaml(self, PARAMS_FILE, node_name=NODE_NAME)
+        read_only = [k for k in node_parameters(PARAMS_FILE, NODE_NAME) if k not in RUNTIME]
+        p = declare_from_yaml(self, PARAMS_FILE, node_name=NODE_NAME, read_only=read_only)
+        for key, check in RUNTIME.items():   # the start-up values within the same bounds as at run time
+            try:
+                check(p[key])
+            except ValueError as exc:
+                raise ValueError(f"parameter '{key}' {exc}") from None
+        self._p = dict(p)
         self.arm = load_arm(p["arm_file"])
         self.trigger = str(p["trigger"])
         if self.trigger not in ("timer", "state"):
             raise ValueError(f"parameter 'trigger' must be 'timer' or 'state', got {self.trigger!r}")
-        for key in ("control_rate", "state_timeout", "diagnostics_rate"):
+        for key in ("control_rate", "state_timeout", "diagnostics_rate", "watchdog_checks", "shutdown_ack_timeout"):
             if not (isinstance(p[key], (int, float)) and math.isfinite(p[key]) and p[key] > 0):
                 raise ValueError(f"parameter '{key}' must be a positive number, got {p[key]!r}")
         if not (isinstance(p["feedback_rate"], (int, float)) and p["feedback_rate"] >= 0):
@@ -77,10 +93,15 @@ class ManusDriverNode(Node):
             default_duration=float(p["default_duration"]), default_settle=float(p["default_settle"]),
             success_tolerance=float(p["success_tolerance"]), stop_time=float(p["cancel_stop_time"]),
             law=str(p["time_law"]),  # type: ignore[arg-type]
+            path_tolerance=float(p["path_tolerance"]), max_saturation_time=float(p["max_saturation_time"]),
         )
         self.controller = ReachController(self.arm, self.settings)
         self.world_frame = str(p["world_frame"])
         self._timeout_ns = round(float(p["state_timeout"]) * 1e9)
+        self.safety = SafetySupervisor(SafetyLimits.from_params(p), lockstep=self.trigger == "state")
+        self._shutdown_ack = float(p["shutdown_ack_timeout"])
+        self._closing = False
+        self._sim_time = bool(self.get_parameter("use_sim_time").value)   # read-only (refused at run time)
         self._feedback_period_ns = round(1e9 / p["feedback_rate"]) if p["feedback_rate"] > 0 else 0
         self._names = list(self.arm.joint_names)
         self._lock = threading.RLock()
@@ -123,10 +144,38 @@ class ManusDriverNode(Node):
             self._timer = self.create_timer(1.0 / float(p["control_rate"]), self._on_timer)
         else:   # watchdog only: cycles come with the states
             self._timer = self.create_timer(float(p["state_timeout"]) / 4.0, self._on_watchdog)
-        self._diag_timer = self.create_timer(1.0 / float(p["diagnostics_rate"]), self._publish_diagnostics)
+        # Wall-clock timers: they run when sim time stops (a killed or frozen backend).
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._steady = steady
+        self._wall_watchdog = self.create_timer(self.safety.timeout_ns / 1e9 / float(p["watchdog_checks"]),
+                                                self._on_wall_watchdog, clock=steady)
+        self._diag_timer = self.create_timer(1.0 / float(p["diagnostics_rate"]), self._publish_diagnostics,
+                                             clock=steady)
+        self.add_on_set_parameters_callback(self._on_set_parameters)   # after every declaration
         self.get_logger().info(
             f"manus driver: trigger {self.trigger}, control_rate {p['control_rate']} Hz, kp {self.settings.kp} N/m, "
             f"kd {self.settings.kd} N s/m, state {p['state_topic']}, commands {p['command_topic']}")
+
+    # ------------------------------------------------------------------ parameters
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Run-time changes: validated and applied (manus_driver.params.RUNTIME), or refused with the reason."""
+        accepted, reason = check_changes({q.name: q.value for q in params}, RUNTIME)
+        if reason is not None:
+            self.get_logger().warn(f"parameter change refused: {reason}")
+            return SetParametersResult(successful=False, reason=reason)
+        with self._lock:
+            merged = {**self._p, **accepted}
+            limits = SafetyLimits.from_params(merged)
+            settings = dataclasses.replace(self.settings, **settings_changes(accepted))
+            self._p, self.settings, self.controller.settings = merged, settings, settings
+            self.safety.limits = limits
+            self._timeout_ns = round(float(merged["state_timeout"]) * 1e9)
+            self.destroy_timer(self._wall_watchdog)
+            self._wall_watchdog = self.create_timer(
+                self.safety.timeout_ns / 1e9 / float(merged["watchdog_checks"]), self._on_wall_watchdog,
+                clock=self._steady)
+        self.get_logger().info(f"parameters changed: {accepted}")
+        return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ states
     def _now_ns(self) -> int:
@@ -151,19 +200,40 @@ class ManusDriverNode(Node):
         if len(msg.position) != n or len(msg.velocity) != n:
             return (f"joint state needs a position and a velocity per name: {n} names, {len(msg.position)} "
                     f"positions, {len(msg.velocity)} velocities")
-        self._q = np.array([msg.position[i] for i in idx])
-        self._qd = np.array([msg.velocity[i] for i in idx])
-        return None
+        q = np.array([msg.position[i] for i in idx])
+        qd = np.array([msg.velocity[i] for i in idx])
+        problem = state_problem(q, qd)
+        if problem is None:
+            self._q, self._qd = q, qd
+        return problem
+
+    def _clock_for_stamps(self) -> int | None:
+        """The system clock for the stamp lead check; None on sim time (see grasp_common.safety)."""
+        return None if self._sim_time else self._now_ns()
 
     def _on_state(self, msg: JointState) -> None:
         stamp = stamp_to_ns(msg.header.stamp)
         with self._lock:
-            repeated = stamp != 0 and stamp == self._state_stamp_ns
+            if self._closing:
+                return
+            malformed = self.safety.state(stamp, time.monotonic_ns(), self._clock_for_stamps())
+            repeated = malformed is None and stamp != 0 and stamp == self._state_stamp_ns
+            if not repeated:    # a bad content is reported before a bad stamp, as in the hand driver
+                malformed = self._parse(msg) or malformed
+            if malformed is not None:   # never used: zero torque, the goal aborted, at once
+                self._state_problem = malformed
+                self._fresh_ns = self._now_ns()
+                self._state_stamp_ns = None
+                self._answered_ns = None
+                cycle = self.controller.set_fault(malformed, stamp)
+                self._warn_fault(malformed)
+                self._publish(cycle, stamp, self._now_ns())
+                return
             if not repeated:
                 self._fresh_ns = self._now_ns()
                 self._stale_checks = 0
                 self._state_stamp_ns = stamp
-                self._state_problem = self._parse(msg)
+                self._state_problem = None
             if self.trigger != "state":
                 return
             if repeated and self._answered_ns == stamp and self._last_command is not None:
@@ -180,8 +250,10 @@ class ManusDriverNode(Node):
     def _on_timer(self) -> None:
         now = self._now_ns()
         with self._lock:
+            if self._closing:
+                return
             self.timing.tick(time.monotonic_ns())
-            problem = self._freshness_problem(now)
+            problem = self.safety.silence or self._freshness_problem(now)
             if problem is not None:
                 cycle = self.controller.set_fault(problem, now)
                 self._warn_fault(problem)
@@ -191,9 +263,24 @@ class ManusDriverNode(Node):
             cycle = self.controller.step(now, self._q, self._qd)
             self._publish(cycle, self._state_stamp_ns, now)
 
+    def _on_wall_watchdog(self) -> None:
+        """The supervisor's wall-clock watchdog: zero torque (again at every check) while states are silent."""
+        with self._lock:
+            if self._closing:
+                return
+            problem = self.safety.check(time.monotonic_ns())
+            if problem is None:
+                return
+            now = self._now_ns()
+            cycle = self.controller.set_fault(problem, now)
+            self._warn_fault(problem)
+            self._publish(cycle, self._state_stamp_ns if self._state_stamp_ns is not None else now, now)
+
     def _on_watchdog(self) -> None:
         now = self._now_ns()
         with self._lock:
+            if self._closing:
+                return
             problem = self._freshness_problem(now)
             if problem is None or self._state_stamp_ns is None:
                 return
@@ -228,15 +315,15 @@ class ManusDriverNode(Node):
 
     # ------------------------------------------------------------------ output
     def _publish(self, cycle: Cycle, stamp_ns: int, now: int) -> None:
+        if self._fault_reported and self.controller.fault is None:   # announced before the first new command
+            self._fault_reported = False
+            self.get_logger().info("fault cleared: valid joint states again, holding the arm where it is")
+            self._publish_diagnostics()
         cmd = self._command_msg          # reused: building a JointState costs more than the control law
         cmd.header.stamp = ns_to_stamp(stamp_ns)
         cmd.effort = [float(cycle.tau[0]), float(cycle.tau[1])]
         self._cmd_pub.publish(cmd)
         self._last_command = cmd
-        if self._fault_reported and self.controller.fault is None:
-            self._fault_reported = False
-            self.get_logger().info("fault cleared: valid joint states again, holding the arm where it is")
-            self._publish_diagnostics()
         if bool(cycle.saturated.any()):
             self.get_logger().warn(f"torque saturated on {[n for n, s in zip(self._names, cycle.saturated, strict=True) if s]} "
                                    f"(limits {list(self.settings.torque_limits)} N m)", throttle_duration_sec=1.0)
@@ -287,6 +374,8 @@ class ManusDriverNode(Node):
     def _conclude(self, handle: ServerGoalHandle, outcome: Outcome) -> None:
         """A goal's outcome from the control cycle: its result, and its execute callback."""
         self.get_logger().info(f"reach goal {outcome.status}: {outcome.message}")
+        if self.controller.tracking_fault is not None:
+            self._publish_diagnostics()   # the ERROR at once
         self._deferred.conclude(handle, outcome.status, Reach.Result(
             success=outcome.success, message=outcome.message, final_error=outcome.final_error,
             max_error=outcome.max_error, start_position=_point(outcome.start_position),
@@ -300,6 +389,7 @@ class ManusDriverNode(Node):
             fault = ctl.fault
             if fault is None and self._fresh_ns is not None and now - self._fresh_ns > self._timeout_ns:
                 fault = self._freshness_problem(now, check=False)
+            fault = fault or self.safety.silence
             cycles = ctl.cycles - self._cycles_at_diag
             saturated = ctl.saturated_cycles - self._saturated_at_diag
             period = (now - self._diag_ns) / 1e9 if self._diag_ns is not None and now > self._diag_ns else 0.0
@@ -308,6 +398,9 @@ class ManusDriverNode(Node):
             if fault is not None:
                 status.level = DiagnosticStatus.ERROR
                 status.message = f"zero torque: {fault}"
+            elif ctl.tracking_fault is not None:   # until the next goal is accepted
+                status.level = DiagnosticStatus.ERROR
+                status.message = f"goal aborted by tracking supervision: {ctl.tracking_fault}"
             elif saturated:
                 status.level = DiagnosticStatus.WARN
                 status.message = f"torque saturated in {saturated} cycles"
@@ -325,7 +418,12 @@ class ManusDriverNode(Node):
                 "faults_total": str(ctl.faults),
                 "tracking_error_m": f"{ctl.last_error:.6f}",
                 "torque_nm": str([round(float(t), 4) for t in ctl.last_tau]),
+                "gains": f"kp {self.settings.kp:g} N/m, kd {self.settings.kd:g} N s/m",
                 "state_age_s": f"{(now - self._fresh_ns) / 1e9:.3f}" if self._fresh_ns is not None else "inf",
+                "state_age_wall_s": f"{self.safety.age_s(time.monotonic_ns()):.3f}",
+                "watchdog_timeout_s": f"{self.safety.timeout_ns / 1e9:g} ({self.safety.timeout_name})",
+                "watchdog_trips_total": str(self.safety.trips),
+                "malformed_stamps_total": str(self.safety.malformed),
                 "cmc_m": str([round(float(v), 5) for v in self.arm.ee_to_cmc(pos)]) if pos is not None else "[]",
                 "last_refusal": self._last_rejection,
             }
@@ -333,6 +431,23 @@ class ManusDriverNode(Node):
             msg = DiagnosticArray(status=[status])
             msg.header.stamp = ns_to_stamp(now)
         self._diag_pub.publish(msg)
+
+    # ------------------------------------------------------------------ shutdown
+    def on_shutdown(self) -> None:
+        """Last words (SIGINT, SIGTERM, an exception; called by ``run_node``): abort the goal and send
+        a zero-effort command for every joint, the last message on the command topic."""
+        with self._lock:
+            self._closing = True
+            cycle = self.controller.set_fault("the driver is shutting down")
+            handle, self._goal_handle = self._goal_handle, None
+            if cycle.outcome is not None and handle is not None:
+                self._conclude(handle, cycle.outcome)
+            cmd = JointState(name=list(self._names), effort=[0.0] * len(self._names))
+            cmd.header.stamp = ns_to_stamp(self._state_stamp_ns if self._state_stamp_ns is not None else self._now_ns())
+            self._cmd_pub.publish(cmd)
+            self._last_command = cmd
+        self._publish_diagnostics()   # ERROR: the arm is no longer controlled
+        self._cmd_pub.wait_for_all_acked(Duration(nanoseconds=round(self._shutdown_ack * 1e9)))
 
 
 def main(args: list[str] | None = None) -> int:
