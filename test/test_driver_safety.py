@@ -48,9 +48,10 @@ def up(obs: Observer, procs: list[Any], since: float = 0.0) -> None:
         assert wait_for(lambda w=which: obs.commands_since(w, since), 60.0), out()
 
 
-def send_both(obs: Observer, reach_to: tuple[float, ...], hand_to: tuple[list[str], list[float]]) -> tuple[Any, Any]:
-    reach = wait_future(obs.reach.send_goal_async(reach_goal(reach_to)), 30.0)
-    grasp = wait_future(obs.grasp.send_goal_async(grasp_goal(*hand_to)), 30.0)
+def send_both(obs: Observer, reach_to: tuple[float, ...], hand_to: tuple[list[str], list[float]],
+              duration: float = 2.0) -> tuple[Any, Any]:
+    reach = wait_future(obs.reach.send_goal_async(reach_goal(reach_to, duration)), 30.0)
+    grasp = wait_future(obs.grasp.send_goal_async(grasp_goal(*hand_to, duration)), 30.0)
     assert reach.accepted and grasp.accepted
     return reach, grasp
 
@@ -61,10 +62,14 @@ def moving(obs: Observer, since: float) -> bool:
 
 
 def drivers(node_process: Any, mode: str) -> tuple[Any, Any]:
-    """Both drivers; on a timer with the a watchdog timeout of 1 s: at a load of
-    10 on the 2 shared cores the backend in real time stalled for 0.27 s."""
-    extra = [] if mode == "lockstep" else ["state_timeout:=1.0"]
-    return start_driver(node_process, "arm", mode, extra), start_driver(node_process, "hand", mode, extra)
+    """Both drivers; on a timer with a watchdog timeout of 1 s and wide tracking tolerances: at a load
+    of 10-18 on the 2 shared cores the backend in real time stalled for 0.27 s, and the hand's loop,
+    delayed, overshot by 39 deg (tracking supervision is tested in test_driver_tracking.py)."""
+    if mode == "lockstep":
+        return start_driver(node_process, "arm", mode), start_driver(node_process, "hand", mode)
+    loose = ["state_timeout:=1.0", "max_saturation_time:=10.0"]
+    return (start_driver(node_process, "arm", mode, [*loose, "path_tolerance:=0.5"]),
+            start_driver(node_process, "hand", mode, [*loose, "path_tolerance:=3.14"]))
 
 
 def assert_safe_after(obs: Observer, which: str, t_fault: float) -> float:
@@ -101,7 +106,7 @@ def test_backend_killed_mid_motion_zero_torque_abort_error_then_recovery(
     up(obs, [backend, arm, hand])
     t_goals = time.monotonic()
     reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE)
-    assert wait_for(lambda: moving(obs, t_goals), 60.0)
+    assert wait_for(lambda: moving(obs, t_goals), 60.0), {w: obs.diagnostics_since(w, t_goals)[-3:] for w in DRIVERS}
     t_kill = time.monotonic()
     backend.proc.kill()
     backend.stop()
@@ -122,7 +127,7 @@ def test_backend_killed_mid_motion_zero_torque_abort_error_then_recovery(
     reach, grasp = send_both(obs, START_CMC, HAND_CLOSE)
     for h in (reach, grasp):
         res = wait_future(h.get_result_async(), 120.0)
-        assert res.status == 4, res.result.message
+        assert res.status == 4, (res.result.message, arm.output()[-1500:], hand.output()[-1500:])
 
 
 class Forger(Node):
@@ -153,8 +158,8 @@ def test_states_stamped_in_the_future_stop_both_drivers_and_never_skip_ahead(
     up(obs, [backend, arm, hand])
     assert wait_for(lambda: forger.arm.get_subscription_count() > 0 and forger.hand.get_subscription_count() > 0, 30.0)
     t_goals = time.monotonic()
-    reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE)
-    assert wait_for(lambda: moving(obs, t_goals), 60.0)
+    reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE, duration=8.0)   # mid-motion at the forgery
+    assert wait_for(lambda: moving(obs, t_goals), 60.0), {w: obs.diagnostics_since(w, t_goals)[-3:] for w in DRIVERS}
     t_forge = time.monotonic()
     future = (time.time_ns() if mode == "wall" else 0) + 10 * 1_000_000_000
     for k in range(5):                                   # five of them, 10 s ahead (of sim or of wall time)
