@@ -71,7 +71,7 @@ def test_a_hardware_trial_against_the_reference_bridge(node_process: Any, tmp_pa
     assert not [p for p in _nulls(report) if p != ".failed_phase"], _nulls(report)
     assert report["arm"]["final_error_mm"] < 10.0 and report["cmc"]["error_mm"] < 10.0
     # the plot's data: the quintic drawn from where the driver's line began, the driver's own error
-    data = load_trial_data(out / "trial.mcap")
+    data = load_trial_data(out / "trial")
     tr = arm_tracking(data, load_arm())
     assert 0.0 <= tr["t"][0] < 0.05 and tr["t"][-1] < 10.0
     start, target = data.events["reach_result"]["start_position"], data.events["reach_goal"]["target"]
