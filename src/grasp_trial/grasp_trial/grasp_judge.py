@@ -8,7 +8,8 @@ CMC within the contact tolerance of its plan: the simulation does not model the 
 the grasp quality of both sets with the plan's mu and torque scale (reached normals from the
 cylinder's geometry at the backend's contact points); the largest |planned - reached| joint angle
 and the status: ``reached as planned`` when it is within the tolerance, else ``stopped short of
-the plan`` with the joints and degrees. Pure: numpy and the planner's quality code.
+the plan`` (every joint off by more is short of it) or ``off the plan``, with the joints and degrees.
+An engine that reports the palm's contact (MuJoCo) gives the reached palm contact itself. Pure: numpy and the planner's quality code.
 """
 
 from __future__ import annotations
@@ -43,6 +44,8 @@ def grasp_targets(joints: dict[str, float], feasible: bool, squeeze: float,
 
 REACHED = "reached as planned"
 SHORT = "stopped short of the plan"
+PAST = "off the plan"
+"""Some joint ended beyond its planned angle by more than the tolerance (e.g. a hand yielding on the arm)."""
 
 
 def final_contacts(contacts: list[tuple[float, list[dict[str, Any]]]], t_end: float,
@@ -101,7 +104,8 @@ def grasp_section(plan: dict[str, Any], trial: dict[str, Any], fingers: dict[str
     points: list[list[float]] = []
     normals: list[list[float]] = []
     palm = next((c for c in planned if c["finger"] == PALM), None)
-    if palm is not None and cmc_error_m is not None and cmc_error_m <= contact_tolerance:
+    backend_palm = any(str(c["finger"]) == PALM for c in last)  # an engine that models the palm's contact
+    if palm is not None and not backend_palm and cmc_error_m is not None and cmc_error_m <= contact_tolerance:
         reached_names.append(PALM)
         points.append(list(palm["point_m"]))
         normals.append(list(palm["normal"]))
@@ -111,7 +115,7 @@ def grasp_section(plan: dict[str, Any], trial: dict[str, Any], fingers: dict[str
         if p is None or not math.isfinite(radius):
             continue
         sp, n = surface_contact(np.asarray(p, dtype=float), center, axis, radius)
-        reached_names.append(f"{c['finger']}_{c['link']}")
+        reached_names.append(PALM if c["finger"] == PALM else f"{c['finger']}_{c['link']}")
         points.append(sp.tolist())
         normals.append(n.tolist())
     out["reached_contacts"] = reached_names
@@ -123,12 +127,14 @@ def grasp_section(plan: dict[str, Any], trial: dict[str, Any], fingers: dict[str
         worst = max(diffs, key=lambda k: abs(diffs[k]))
         out["largest_difference_deg"] = abs(diffs[worst])
         out["largest_difference_joint"] = worst
-        short = {k: v for k, v in diffs.items() if abs(v) > tolerance_deg}
+        off = {k: v for k, v in diffs.items() if abs(v) > tolerance_deg}
         out["tolerance_deg"] = tolerance_deg
-        out["status"] = REACHED if not short else SHORT
-        if short:
-            warnings.append("the hand stopped on contact short of its plan: "
-                            + ", ".join(f"{k} {v:+.1f} deg" for k, v in sorted(short.items(), key=lambda kv: -abs(kv[1])))
+        short = all(v < 0.0 for v in off.values())
+        out["status"] = REACHED if not off else (SHORT if short else PAST)
+        if off:
+            what = "stopped on contact short of its plan" if short else "ended off its plan (past it at some joints)"
+            warnings.append(f"the hand {what}: "
+                            + ", ".join(f"{k} {v:+.1f} deg" for k, v in sorted(off.items(), key=lambda kv: -abs(kv[1])))
                             + f" (tolerance {tolerance_deg:g} deg)")
     return out, warnings
 
