@@ -6,8 +6,8 @@
   share a domain either (shared domains answer each other's requests).
 - ROS logs go to a temporary folder.
 
-Fixtures: ``ros_context`` (the one of ``grasp_trial.testing``), ``spin``, ``node_process``, ``ros_env``,
-``domain_id``.
+Fixtures: ``ros_context`` (the one of ``grasp_trial.testing``), ``module_ros_context``, ``spin``,
+``node_process``, ``ros_env``, ``domain_id``.
 """
 
 from __future__ import annotations
@@ -68,6 +68,12 @@ def ros_domain() -> int:
 
 # A fresh, initialized rclpy Context on this process's domain: the fixture a lab's tests get too.
 ros_context = _lab_fixtures.ros_context
+
+
+@pytest.fixture(scope="module")
+def module_ros_context(ros_domain: int) -> Iterator[Any]:
+    """As ``ros_context``, for module-scoped fixtures (one graph shared by a module's tests)."""
+    yield from _lab_fixtures.context_on(ros_domain)
 
 
 class Spinner:

@@ -31,11 +31,11 @@ from std_msgs.msg import Header
 from grasp_interfaces.msg import Contact, FingerGrasp, GraspQuality
 from grasp_interfaces.srv import PlanGrasp
 from grasp_planner.errors import PlanningError
-from grasp_planner.planner import GraspPlan
 from grasp_planner.quality import check_mu
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # annotations only: a client converting messages never imports the planner
     from grasp_planner.contacts import GraspAnalysis
+    from grasp_planner.planner import GraspPlan
 
 Array = NDArray[np.float64]
 
