@@ -31,6 +31,7 @@ START_CMC = tuple(ARM.ee_to_cmc(ARM.start_point))
 TARGET_CMC = tuple(ARM.ee_to_cmc([-0.1, -0.1]))      # the paper's reach
 ERROR = 2
 ABORTED = 6
+KILL_MOTION_S = 20.0   # s of sim time (a driver on sim time stops its clock with the backend)
 HAND_CLOSE = (["index_mcp", "index_pip", "index_dip", "middle_mcp"], [math.radians(v) for v in (50, 40, 40, 45)])
 
 
@@ -105,7 +106,8 @@ def test_backend_killed_mid_motion_zero_torque_abort_error_then_recovery(
     spin(obs)
     up(obs, [backend, arm, hand])
     t_goals = time.monotonic()
-    reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE)
+    # long motions: the kill must land while both goals run, however late a loaded machine sees them move
+    reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE, duration=KILL_MOTION_S)
     assert wait_for(lambda: moving(obs, t_goals), 60.0), {w: obs.diagnostics_since(w, t_goals)[-3:] for w in DRIVERS}
     t_kill = time.monotonic()
     backend.proc.kill()
