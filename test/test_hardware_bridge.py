@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from support.processes import ros_environment
 from support.waiting import wait_for
 
 BRIDGE = Path(__file__).parent / "support" / "reference_bridge.py"
@@ -41,13 +42,20 @@ def _nulls(x: Any, path: str = "") -> list[str]:
 
 
 @pytest.mark.xdist_group("wall_clock")
-def test_a_hardware_trial_against_the_reference_bridge(node_process: Any, tmp_path: Path) -> None:
+def test_a_hardware_trial_against_the_reference_bridge(node_process: Any, tmp_path: Path,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
     from grasp_common.arm_model import load_arm
+    from grasp_common.isolation import reserve_domain
     from grasp_trial.analysis import load_trial_data
     from grasp_trial.cli import main
     from grasp_trial.report import arm_tracking
 
-    bridge = node_process(sys.executable, str(BRIDGE))
+    # A ROS domain of this test's own: a node SIGKILLed by an earlier test of this worker stays a
+    # matched publisher until its DDS lease expires, and the bridge (rightly) refuses to apply commands
+    # while a command topic has two publishers (seen in full suite runs: the arm never moved).
+    domain = str(reserve_domain())
+    monkeypatch.setenv("ROS_DOMAIN_ID", domain)
+    bridge = node_process(sys.executable, str(BRIDGE), env={**ros_environment(), "ROS_DOMAIN_ID": domain})
     assert wait_for(bridge.alive, 5.0)
     out = tmp_path / "hw"
     # A loaded 2-core test machine stalls the real-time loops for up to 0.6 s (seen): a state timeout and
