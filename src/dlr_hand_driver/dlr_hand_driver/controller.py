@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
+from grasp_common.safety import saturation_run
 from numpy.typing import ArrayLike, NDArray
 
 from dlr_hand_driver.control import JointGains, pd_torque
@@ -384,12 +385,10 @@ class GraspController:
             return (f"path tolerance exceeded: {name} {math.degrees(off[worst]):.1f} deg ahead of its trajectory "
                     f"or back past its start > path_tolerance {math.degrees(p.path_tolerance):.1f} deg; holding the "
                     "measured position")
-        if not bool(np.any(sat[act] & (lead > 0.0))):
-            a.saturated_since_ns = None
-        elif a.saturated_since_ns is None:
-            a.saturated_since_ns = t_ns
-        elif t_ns - a.saturated_since_ns > round(p.max_saturation_time * NS):
-            return (f"torque saturated ahead of the trajectory for {(t_ns - a.saturated_since_ns) / NS:.3f} s > "
+        a.saturated_since_ns, run = saturation_run(a.saturated_since_ns, bool(np.any(sat[act] & (lead > 0.0))), t_ns,
+                                                   p.max_saturation_time)
+        if run is not None:
+            return (f"torque saturated ahead of the trajectory for {run:.3f} s > "
                     f"max_saturation_time {p.max_saturation_time:g} s; holding the measured position")
         return ""
 

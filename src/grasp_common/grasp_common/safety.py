@@ -50,6 +50,21 @@ RANGES: dict[str, tuple[float, float]] = {
 """Documented range (s) of each supervisor parameter, inclusive."""
 
 
+def saturation_run(since_ns: int | None, saturated: bool, t_ns: int, max_time_s: float) -> tuple[int | None, float | None]:
+    """Track a run of saturated control cycles (``max_saturation_time`` of both drivers).
+
+    Returns the run's new start (None when not saturated) and, once the run has lasted longer than
+    ``max_time_s``, its length in s (else None).
+    """
+    if not saturated:
+        return None, None
+    if since_ns is None:
+        return t_ns, None
+    if t_ns - since_ns > round(max_time_s * NS):
+        return since_ns, (t_ns - since_ns) / NS
+    return since_ns, None
+
+
 def check_range(name: str, value: Any, ranges: Mapping[str, tuple[float, float]] = RANGES) -> float:
     """``value`` as a float when it is a finite number in ``ranges[name]``; ValueError saying why otherwise."""
     lo, hi = ranges[name]

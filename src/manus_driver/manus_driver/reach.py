@@ -23,6 +23,7 @@ from typing import Literal
 
 import numpy as np
 from grasp_common.arm_model import ArmModel
+from grasp_common.safety import saturation_run
 from grasp_common.timelaw import Law
 from numpy.typing import ArrayLike, NDArray
 
@@ -379,12 +380,9 @@ class ReachController:
         if err > s.path_tolerance:
             return (f"path tolerance exceeded: tracking error {err * 1e3:.1f} mm > path_tolerance "
                     f"{s.path_tolerance * 1e3:.1f} mm; holding the arm where it is")
-        if not saturated:
-            goal.saturated_since_ns = None
-        elif goal.saturated_since_ns is None:
-            goal.saturated_since_ns = t_ns
-        elif t_ns - goal.saturated_since_ns > round(s.max_saturation_time * NS):
-            return (f"torque saturated for {(t_ns - goal.saturated_since_ns) / NS:.3f} s > max_saturation_time "
+        goal.saturated_since_ns, run = saturation_run(goal.saturated_since_ns, saturated, t_ns, s.max_saturation_time)
+        if run is not None:
+            return (f"torque saturated for {run:.3f} s > max_saturation_time "
                     f"{s.max_saturation_time:g} s; holding the arm where it is")
         return ""
 
