@@ -11,6 +11,7 @@ from __future__ import annotations
 import ast
 import json
 import math
+import subprocess
 import sys
 from pathlib import Path
 from typing import Any
@@ -47,7 +48,6 @@ def test_a_hardware_trial_against_the_reference_bridge(node_process: Any, tmp_pa
     from grasp_common.arm_model import load_arm
     from grasp_common.isolation import reserve_domain
     from grasp_trial.analysis import load_trial_data
-    from grasp_trial.cli import main
     from grasp_trial.report import arm_tracking
 
     # A ROS domain of this test's own: a node SIGKILLed by an earlier test of this worker stays a
@@ -65,7 +65,13 @@ def test_a_hardware_trial_against_the_reference_bridge(node_process: Any, tmp_pa
                       "    max_stamp_lead: 2.0\n"
                       "manus_driver:\n  ros__parameters:\n    success_tolerance: 0.01\n    path_tolerance: 0.5\n"
                       "dlr_hand_driver:\n  ros__parameters:\n    path_tolerance: 3.0\n")
-    code = main(["--hardware", "--case", "A", "--output", str(out), "--quiet", "--params-file", str(params)])
+    # The trial in a process of its own, as a lab runs it: in this worker's process, threads left by
+    # earlier tests starved its 500 Hz drivers for 2 s now and then (a state-timeout abort, full runs only).
+    trial = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "--hardware", "--case", "A",
+                            "--output", str(out), "--quiet", "--params-file", str(params)],
+                           env={**ros_environment(), "ROS_DOMAIN_ID": domain}, capture_output=True, text=True,
+                           timeout=600)
+    code = trial.returncode
     report = json.loads((out / "report.json").read_text())
     assert code == 0, (report.get("failed_phase"), report.get("message"), bridge.output()[-2000:])
     assert bridge.alive()
