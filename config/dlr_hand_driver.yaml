@@ -40,6 +40,8 @@ dlr_hand_driver:
     max_stamp_jump: 0.02                  # s (range 0.001-1)
     stamp_window: 1.0                     # s of wall time (range 0.01-10)
     shutdown_ack_timeout: 1.0             # s: on exit, wait this long at most for the zero-torque command's acknowledgement
+    command_liveliness_lease: 0.5       # s: the command publisher asserts its liveliness within this (DDS
+                                        # AUTOMATIC): a bridge tells a dead driver from a live one (docs/hardware.md)
 
     # Joint-space PD per joint kind: tau = sat(kp (q_d - q) + kd (qd_d - qd), tau_max).
     # The DIP is not driven (coupled 1:1 to the PIP by the mechanism): its command effort is always 0.

@@ -45,6 +45,8 @@ manus_driver:
     max_stamp_jump: 0.02                # s (range 0.001-1)
     stamp_window: 1.0                   # s of wall time (range 0.01-10)
     shutdown_ack_timeout: 1.0           # s: on exit, wait this long at most for the zero-torque command to be acknowledged
+    command_liveliness_lease: 0.5       # s: the command publisher asserts its liveliness within this (DDS
+                                        # AUTOMATIC): a bridge tells a dead driver from a live one (docs/hardware.md)
     default_duration: 2.0               # s, used when a goal's duration is 0
     default_settle: 1.0                 # s, used when a goal's settle_time is negative
     success_tolerance: 0.001            # m, largest final CMC error of a successful reach (the goal tolerance)

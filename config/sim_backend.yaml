@@ -28,6 +28,9 @@ sim_backend:
     lockstep_resend_timeout: 0.5      # wall s: republish the same states when a participant has not answered (run time)
     lockstep_startup_resend_period: 0.05  # wall s: until the first answers (sim time 0), republish this often, quietly
     command_timeout: 0.05             # sim s, in (0, 1]: a command older than this means zero torque (run time)
+    command_liveliness_lease: 1.0     # wall s: command arbitration counts live publishers only; a publisher offering
+                                      # a liveliness lease up to this (the drivers: 0.5 s) is not counted once its
+                                      # lease ran out (its process died; DDS keeps it matched ~20 s). docs/hardware.md
     paused: false                     # lockstep (run time): hold sim time; the current states are re-sent every
                                       # lockstep_startup_resend_period and answered, time does not advance until
                                       # false. A trial starts paused and resumes once its goals are placed, so its

@@ -219,3 +219,44 @@ def test_zero_torque_is_the_last_command_on_every_exit(ros_context: Any, spin: A
             assert last[1] == (["shoulder", "elbow"] if which == "arm" else list(JOINT_NAMES))
             p.stop()
     assert signals == 20
+
+
+def test_a_driver_restarted_after_sigkill_commands_before_its_dead_predecessor_times_out(
+        ros_context: Any, spin: Any, node_process: Any) -> None:
+    """SIGKILL leaves the dead driver's DDS participant matched (about 20 s, its participant lease):
+    the backend's arbitration must not count it once its command writer's liveliness lease (0.5 s)
+    ran out, so a driver restarted meanwhile drives the arm again, without waiting for the lease."""
+    backend = start_backend(node_process, "realtime")
+    obs = Observer(ros_context, backend=True)
+    spin(obs)
+    loose = ["state_timeout:=1.0", "max_saturation_time:=10.0", "path_tolerance:=0.5"]   # see drivers()
+    first = start_driver(node_process, "arm", "wall", loose)
+    assert obs.reach.wait_for_server(timeout_sec=60.0), first.output()[-1500:]
+    assert wait_for(lambda: obs.commands_since("arm", 0.0), 60.0)
+    os.killpg(first.proc.pid, signal.SIGKILL)                        # no clean exit: the participant lingers
+    first.proc.wait(timeout=30)
+    t_kill = time.monotonic()
+    second = start_driver(node_process, "arm", "wall", loose)
+    assert wait_for(lambda: obs.commands_since("arm", t_kill), 60.0), second.output()[-1500:]
+    reach = wait_future(obs.reach.send_goal_async(reach_goal(TARGET_CMC, 4.0)), 30.0)   # torques, not zero
+    assert reach.accepted
+
+    def applied_with_the_dead_one_matched() -> bool:
+        """A backend diagnostic below ERROR counting one live and one dead publisher on the arm's topic,
+        and the arm's torque applied (non-zero) after it."""
+        with obs.lock:
+            diags = [(d, v) for d, v in zip(obs.backend_diagnostics, obs.backend_values, strict=True)
+                     if d[0] >= t_kill]
+            states = [c for c in obs.states["arm"] if c[0] >= t_kill]
+        for d, v in diags:
+            if d[1] < ERROR and v.get("arm_command_publishers") == "1" and \
+                    v.get("arm_command_publishers_not_alive") == "1":
+                return any(not zero(c) for c in states if c[0] > d[0])
+        return False
+    assert wait_for(applied_with_the_dead_one_matched, 60.0), \
+        (obs.backend_diagnostics[-3:], obs.backend_values[-1:], backend.output()[-1500:], second.output()[-1500:])
+    # and the arm follows the new driver: its next reach succeeds
+    wait_future(reach.get_result_async(), 120.0)
+    res = wait_future(wait_future(obs.reach.send_goal_async(reach_goal(START_CMC, 2.0)), 30.0).get_result_async(),
+                      120.0)
+    assert res.status == 4, (res.result.message, second.output()[-1500:])

@@ -86,7 +86,11 @@ def test_arbiter_allows_one_publisher_and_refuses_while_several_are_matched() ->
     assert change is not None and change.conflict and arb.conflict and not arb.allowed
     assert arb.problem() == ("2 publishers on /manus/joint_commands (nodes: /manus_driver (+1 not yet named)): "
                              "only one may command the arm; arm at zero torque until one remains")
-    arb.set_nodes(["/manus_driver", "/intruder"])
+    assert arb.unnamed
+    # the graph knows a new participant's endpoint before its node's name: not a name
+    assert not arb.set_nodes(["/manus_driver", "_NODE_NAMESPACE_UNKNOWN_/_NODE_NAME_UNKNOWN_"])
+    assert "(+1 not yet named)" in (arb.problem() or "") and "UNKNOWN" not in (arb.problem() or "")
+    assert arb.set_nodes(["/manus_driver", "/intruder"]) and not arb.unnamed
     assert "(nodes: /intruder, /manus_driver)" in (arb.problem() or "")
     assert arb.update(3) is None and arb.conflict                 # still in conflict: no new change
     change = arb.update(1)
@@ -102,6 +106,22 @@ def test_arbiter_allows_one_publisher_and_refuses_while_several_are_matched() ->
     assert [drained.admit() for _ in range(5)] == [False, False, False, True, True]
     with pytest.raises(ValueError):
         arb.update(-1)
+
+
+def test_arbiter_counts_live_publishers_only() -> None:
+    """A restarted driver next to its dead predecessor (still matched until its participant times out)."""
+    arb = CommandArbiter("/manus/joint_commands", "arm")
+    arb.update(1)
+    change = arb.update(2)                                         # the new driver, the dead one still alive
+    assert change is not None and change.conflict and arb.matched == 2
+    change = arb.update(2, not_alive=1)                            # the dead one's liveliness lease ran out
+    assert change is not None and not change.conflict and "1 more not alive" in change.text
+    assert arb.allowed and arb.matched == 1 and arb.not_alive == 1
+    assert arb.update(3, not_alive=1) is not None and arb.conflict  # a live intruder on top: conflict again
+    assert "1 more not alive (not counted)" in (arb.problem() or "")
+    assert arb.update(1, not_alive=5) is not None and arb.matched == 0 and arb.not_alive == 1
+    with pytest.raises(ValueError):
+        arb.update(1, not_alive=-1)
 
 
 def test_lockstep_gate_waits_for_answers_stamped_at_or_after_the_published_state() -> None:

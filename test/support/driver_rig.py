@@ -28,6 +28,7 @@ RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000, reliability
 """The observer's readers: 10 s of a 500 Hz stream, so that a lagging observer loses no command."""
 DRIVERS = {"arm": ("manus_driver_node", "/manus/joint_commands", "manus_driver"),
            "hand": ("dlr_hand_driver_node", "/dlr_hand/joint_commands", "dlr_hand_driver")}
+STATE_TOPICS = {"arm": "/manus/joint_states", "hand": "/dlr_hand/joint_states"}
 
 
 def ros_args(params: list[str]) -> list[str]:
@@ -51,9 +52,12 @@ class Observer(Node):
     Each record starts with its arrival time here (``time.monotonic()``) and ends with the time the
     driver published it (``source_timestamp`` of the DDS sample, system clock ns): commands as
     (arrival, names, efforts, published), diagnostics as (arrival, level, message, published).
+    With ``backend``, also the backend's states (``states``: (arrival, names, applied efforts,
+    published) per device) and its diagnostics (``backend_diagnostics``, as the drivers'). Without
+    ``commands``, no reader on the command topics (a bench counting their readers).
     """
 
-    def __init__(self, context: Any) -> None:
+    def __init__(self, context: Any, backend: bool = False, commands: bool = True) -> None:
         super().__init__("safety_observer", context=context)
         self.lock = threading.Lock()
         self.reach = ThreadSafeActionClient(self, Reach, "/manus_driver/reach")
@@ -65,21 +69,36 @@ class Observer(Node):
         """The stamp of each driver's latest command (that of the state it answered)."""
         self.diagnostics: dict[str, list[tuple[float, int, str, int]]] = {w: [] for w in DRIVERS}
         for which, (_, topic, _) in DRIVERS.items():
-            self.create_subscription(JointState, topic, self._keep(which), RECORD_QOS)
+            if commands:
+                self.create_subscription(JointState, topic, self._keep(which), RECORD_QOS)
+        self.states: dict[str, list[tuple[float, list[str], list[float], int]]] = {w: [] for w in DRIVERS}
+        self.backend_diagnostics: list[tuple[float, int, str, int]] = []
+        self.backend_values: list[dict[str, str]] = []
+        """The key-values of each of the backend's diagnostics (in the order of backend_diagnostics)."""
+        if backend:
+            for which, topic in STATE_TOPICS.items():
+                self.create_subscription(JointState, topic, self._keep(which, self.states), RECORD_QOS)
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
 
-    def _keep(self, which: str) -> Any:
+    def _keep(self, which: str, into: dict[str, list[tuple[float, list[str], list[float], int]]] | None = None) -> Any:
+        records = self.commands if into is None else into
+
         def cb(msg: JointState, info: Any) -> None:
             with self.lock:
-                self.commands[which].append((time.monotonic(), list(msg.name), list(msg.effort),
-                                             int(info["source_timestamp"])))
-                self.last_stamp[which] = stamp_to_ns(msg.header.stamp)
+                records[which].append((time.monotonic(), list(msg.name), list(msg.effort),
+                                       int(info["source_timestamp"])))
+                if into is None:
+                    self.last_stamp[which] = stamp_to_ns(msg.header.stamp)
         return cb
 
     def _on_diag(self, msg: DiagnosticArray, info: Any) -> None:
         now = time.monotonic()
         with self.lock:
             for s in msg.status:
+                if s.name.startswith("sim_backend:"):
+                    self.backend_diagnostics.append((now, int.from_bytes(s.level, "little"), s.message,
+                                                     int(info["source_timestamp"])))
+                    self.backend_values.append({kv.key: kv.value for kv in s.values})
                 for which, (_, _, name) in DRIVERS.items():
                     if s.name.startswith(f"{name}:"):
                         self.diagnostics[which].append((now, int.from_bytes(s.level, "little"), s.message,

@@ -37,8 +37,8 @@ from grasp_common.hand_model import load_hand
 from grasp_common.loop_timing import LoopTiming
 from grasp_common.ros import (
     STATE_QOS,
-    STREAM_WRITER_QOS,
     DeferredGoals,
+    command_writer_qos,
     declare_from_yaml,
     ns_to_stamp,
     stamp_to_ns,
@@ -147,7 +147,8 @@ class DlrHandDriverNode(Node):
         # overlap, and no timer shares a group with the state subscription (on a MultiThreadedExecutor,
         # a timer in the subscription's group delays it). The controller is guarded by self._lock.
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._cmd_pub = self.create_publisher(JointState, str(p["command_topic"]), STREAM_WRITER_QOS)
+        self._cmd_pub = self.create_publisher(JointState, str(p["command_topic"]),
+                                             command_writer_qos(float(p["command_liveliness_lease"])))
         self._command_msg = JointState(name=list(self._names))
         self._diag_pub = self.create_publisher(DiagnosticArray, str(p["diagnostics_topic"]), 10)
         # Timer mode: the callback stores the state for the next tick; state mode: it runs a cycle.

@@ -21,11 +21,14 @@ import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.action import ActionClient
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.context import Context
+from rclpy.duration import Duration
+from rclpy.event_handler import EventHandler, QoSSubscriptionEventType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from grasp_common.config import ConfigError, node_parameters, resolve
@@ -45,6 +48,58 @@ loops keep STATE_QOS / COMMAND_QOS (10: a late loop takes the newest), the recor
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """Last-value topics (markers, scene): late subscribers get the last message."""
+
+
+
+def command_writer_qos(lease_s: float) -> QoSProfile:
+    """:data:`STREAM_WRITER_QOS` with AUTOMATIC liveliness asserted within ``lease_s``: the drivers'
+    command publishers. A bridge can then tell a live commander from one whose process died (and
+    whose DDS participant stays matched until its participant lease expires): see
+    :class:`LivelinessWatch`. Compatible with every reader that requests no lease (the default)."""
+    if not (isinstance(lease_s, (int, float)) and 0 < lease_s < float("inf")):
+        raise ValueError(f"a liveliness lease must be a positive number of seconds, got {lease_s!r}")
+    qos = QoSProfile(history=STREAM_WRITER_QOS.history, depth=STREAM_WRITER_QOS.depth,
+                     reliability=STREAM_WRITER_QOS.reliability)
+    qos.liveliness = LivelinessPolicy.AUTOMATIC
+    qos.liveliness_lease_duration = Duration(nanoseconds=round(lease_s * 1e9))
+    return qos
+
+
+class LivelinessWatch:
+    """How many publishers of a topic DDS holds for not alive (their liveliness lease ran out).
+
+    A passive reader on ``node``, a node no executor spins (its samples are never taken:
+    depth 1, best effort), requesting AUTOMATIC liveliness within ``lease_s``: it matches the
+    publishers that offer a lease up to ``lease_s`` (a driver's :func:`command_writer_qos`) and
+    DDS tracks their liveliness. :meth:`not_alive` reads the reader's liveliness-changed status on
+    demand (no event, no executor: no race with the data reader it complements). Publishers that
+    offer no lease are not tracked (counted alive while matched).
+    """
+
+    def __init__(self, node: Node, msg_type: Any, topic: str, lease_s: float) -> None:
+        qos = command_writer_qos(lease_s)   # validates the lease
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
+                         liveliness=qos.liveliness, liveliness_lease_duration=qos.liveliness_lease_duration)
+        self._sub = node.create_subscription(msg_type, topic, lambda _msg: None, qos)
+        self._status = _StatusReader(self._sub.handle, QoSSubscriptionEventType.RCL_SUBSCRIPTION_LIVELINESS_CHANGED)
+
+    def not_alive(self) -> int:
+        """The tracked publishers currently matched but not alive (about 25 us a call)."""
+        status = self._status.read()
+        return int(status.not_alive_count) if status is not None else 0
+
+
+class _StatusReader(EventHandler):
+    """A QoS event's status, read on demand rather than dispatched by an executor."""
+
+    def __init__(self, parent_impl: Any, event_type: Any) -> None:
+        super().__init__(callback_group=MutuallyExclusiveCallbackGroup(), callback=lambda _status: None,
+                         event_type=event_type, parent_impl=parent_impl)
+
+    def read(self) -> Any:
+        self._ready_to_take_data = True   # take the current status now, as the executor would once signalled
+        return self.take_data()
+
 
 NS_PER_S = 1_000_000_000
 

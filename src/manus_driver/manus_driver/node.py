@@ -36,8 +36,8 @@ from grasp_common.config import node_parameters
 from grasp_common.loop_timing import LoopTiming
 from grasp_common.ros import (
     STATE_QOS,
-    STREAM_WRITER_QOS,
     DeferredGoals,
+    command_writer_qos,
     declare_from_yaml,
     ns_to_stamp,
     run_node,
@@ -132,7 +132,8 @@ class ManusDriverNode(Node):
         self.timing = LoopTiming(1.0 / float(p["control_rate"]), int(p["timing_window"]),
                                  float(p["period_error_threshold"]))
 
-        self._cmd_pub = self.create_publisher(JointState, str(p["command_topic"]), STREAM_WRITER_QOS)
+        self._cmd_pub = self.create_publisher(JointState, str(p["command_topic"]),
+                                             command_writer_qos(float(p["command_liveliness_lease"])))
         self._diag_pub = self.create_publisher(DiagnosticArray, str(p["diagnostics_topic"]), 10)
         self.create_subscription(JointState, str(p["state_topic"]), self._on_state, STATE_QOS)
         # A goal runs in the control cycles; its execute callback runs once its outcome is known.

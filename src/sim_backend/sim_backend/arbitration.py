@@ -20,6 +20,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+UNKNOWN_MARK = "_UNKNOWN_"
+"""What the rmw puts in a node's name or namespace before the graph has learnt it."""
+
 
 @dataclass(frozen=True)
 class Change:
@@ -47,6 +50,8 @@ class CommandArbiter:
         self.drain = int(drain)
         self._draining = 0
         self.matched = 0
+        """Live publishers matched (matched minus not alive)."""
+        self.not_alive = 0
         self.nodes: tuple[str, ...] = ()
         self.conflicts = 0
         self.ignored = 0
@@ -61,22 +66,37 @@ class CommandArbiter:
         """True while exactly one publisher is matched: its commands drive the device."""
         return self.matched == 1
 
-    def set_nodes(self, nodes: Sequence[str]) -> None:
-        """The fully qualified names of the nodes publishing on the topic (from the ROS graph)."""
-        self.nodes = tuple(sorted(nodes))
+    def set_nodes(self, nodes: Sequence[str]) -> bool:
+        """The fully qualified names of the nodes publishing on the topic (from the ROS graph); a name
+        the graph does not know yet (the rmw's ``_NODE_NAME_UNKNOWN_``) is left out. Returns whether
+        the names changed."""
+        known = tuple(sorted(n for n in nodes if UNKNOWN_MARK not in n))
+        changed = known != self.nodes
+        self.nodes = known
+        return changed
 
-    def update(self, matched: int) -> Change | None:
-        """Take the current number of matched publishers; return the change of state, if any."""
-        if matched < 0:
-            raise ValueError(f"matched publisher count must be >= 0, got {matched}")
+    @property
+    def unnamed(self) -> bool:
+        """True while in conflict with some publisher not yet named (worth asking the graph again)."""
+        return self.conflict and len(self.nodes) < self.matched + self.not_alive
+
+    def update(self, matched: int, not_alive: int = 0) -> Change | None:
+        """Take the current number of matched publishers, and how many of them DDS holds for not
+        alive (a dead process whose participant has not yet timed out); return the change of state,
+        if any. Only the live ones count."""
+        if matched < 0 or not_alive < 0:
+            raise ValueError(f"publisher counts must be >= 0, got {matched} matched, {not_alive} not alive")
         before = self.conflict
-        self.matched = int(matched)
+        self.not_alive = min(int(not_alive), int(matched))
+        self.matched = int(matched) - self.not_alive
         if self.conflict and not before:
             self.conflicts += 1
             return Change(True, self.problem() or "")
         if before and not self.conflict:
             self._draining = self.drain
-            return Change(False, f"{self.topic}: {self.matched} publisher(s) now; {self.device} commands applied again")
+            dead = f" ({self.not_alive} more not alive, not counted)" if self.not_alive else ""
+            return Change(False, f"{self.topic}: {self.matched} publisher(s) now{dead}; {self.device} commands "
+                          "applied again")
         return None
 
     def admit(self) -> bool:
@@ -94,6 +114,8 @@ class CommandArbiter:
             return None
         known = len(self.nodes)
         names = ", ".join(self.nodes) if self.nodes else "not yet known"
-        more = f" (+{self.matched - known} not yet named)" if 0 < known < self.matched else ""
-        return (f"{self.matched} publishers on {self.topic} (nodes: {names}{more}): only one may command the "
+        more = f" (+{self.matched + self.not_alive - known} not yet named)" \
+            if 0 < known < self.matched + self.not_alive else ""
+        dead = f"; {self.not_alive} more not alive (not counted)" if self.not_alive else ""
+        return (f"{self.matched} publishers on {self.topic} (nodes: {names}{more}{dead}): only one may command the "
                 f"{self.device}; {self.device} at zero torque until one remains")

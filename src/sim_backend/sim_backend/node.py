@@ -43,6 +43,7 @@ from grasp_common.ros import (
     COMMAND_QOS,
     LATCHED_QOS,
     STREAM_WRITER_QOS,
+    LivelinessWatch,
     declare_from_yaml,
     ns_to_stamp,
     run_node,
@@ -165,6 +166,11 @@ class SimBackendNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, topics["diagnostics"], 10)
         self._command_topics = {"arm": topics["arm_command"], "hand": topics["hand_command"]}
         self.arbiters = {s: CommandArbiter(self._command_topics[s], s, drain=COMMAND_QOS.depth) for s in STREAMS}
+        # the liveliness of the command publishers (arbitration counts live ones), on a node no executor spins
+        self._liveliness_node = Node(f"{self.get_name()}_liveliness", context=self.context,
+                                     start_parameter_services=False)
+        self._liveliness = {s: LivelinessWatch(self._liveliness_node, JointState, self._command_topics[s],
+                                               float(p["command_liveliness_lease"])) for s in STREAMS}
         self._msgs = {s: JointState() for s in STREAMS}
         self._msgs["arm"].name = list(self.sim.arm_joint_names)
         self._msgs["hand"].name = list(self.sim.hand_joint_names)
@@ -416,10 +422,16 @@ class SimBackendNode(Node):
         """Update the command arbitration of ``stream`` (log a change, and publish the diagnostics
         at once if ``publish``); True while its commands must be refused."""
         arbiter = self.arbiters[stream]
-        change = arbiter.update(self._subs[stream].get_publisher_count())
-        if change is not None or (arbiter.conflict and not publish):  # graph queries: not at every command
-            arbiter.set_nodes([f"{i.node_namespace.rstrip('/')}/{i.node_name}"
-                               for i in self.get_publishers_info_by_topic(arbiter.topic)])
+        matched = self._subs[stream].get_publisher_count()
+        change = arbiter.update(matched, self._liveliness[stream].not_alive() if matched > 1 else 0)
+        renamed = False
+        # graph queries: not at every command, but until every publisher of a conflict is named
+        if change is not None or arbiter.unnamed or (arbiter.conflict and not publish):
+            renamed = arbiter.set_nodes([f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                                         for i in self.get_publishers_info_by_topic(arbiter.topic)])
+        if change is None and renamed and arbiter.conflict and publish:
+            self.get_logger().error(arbiter.problem() or "")
+            self.publish_diagnostics()   # the ERROR naming the publishers, as soon as the graph has them
         if change is not None:
             if change.conflict:
                 self.commands[stream].clear()
@@ -611,6 +623,10 @@ class SimBackendNode(Node):
             if not self._paused and self.gate.ready and self.gate.awaited:
                 self._advance()  # every answer is in already (without participants the idle timer runs)
 
+    def destroy_node(self) -> None:
+        self._liveliness_node.destroy_node()
+        super().destroy_node()
+
     # ------------------------------------------------------------------ diagnostics
     def publish_diagnostics(self) -> None:
         """Publish one DiagnosticArray with the backend's status."""
@@ -644,6 +660,7 @@ class SimBackendNode(Node):
             values[f"{s}_commands_malformed"] = str(b.rejected)
             values[f"{s}_last_malformed"] = b.last_error
             values[f"{s}_command_publishers"] = str(self.arbiters[s].matched)
+            values[f"{s}_command_publishers_not_alive"] = str(self.arbiters[s].not_alive)
             values[f"{s}_commands_ignored_conflict"] = str(self.arbiters[s].ignored)
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
