@@ -146,11 +146,12 @@ def run_cell(mode: str, fault: str, logdir: Path, env: dict[str, str], limits: d
     try:
         backend = start_backend(procs, mode)
         drivers = {w: start_driver(procs, w, mode, None if mode == "lockstep" else LOOSE[w]) for w in DRIVERS}
-        def ready() -> bool:   # both servers up, and both drivers on states (their latest diagnostics below ERROR)
+        def ready() -> bool:   # both servers up, and both drivers on states (a finite state age, no ERROR)
             with obs.lock:
                 diags = [obs.diagnostics[w][-1] if obs.diagnostics[w] else None for w in DRIVERS]
+                ages = [obs.latest_values.get(w, {}).get("state_age_wall_s", "inf") for w in DRIVERS]
             return obs.reach.server_is_ready() and obs.grasp.server_is_ready() and \
-                all(d is not None and d[1] < ERROR for d in diags)
+                all(d is not None and d[1] < ERROR for d in diags) and all(math.isfinite(float(a)) for a in ages)
         if not spin_until(ready, 60.0):
             raise RuntimeError(f"{mode}/{fault}: the drivers did not come up")
         obs.reach.send_goal_async(reach_goal(arm_model.ee_to_cmc([-0.1, -0.1])))

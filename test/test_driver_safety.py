@@ -13,6 +13,7 @@ import math
 import os
 import random
 import signal
+import sys
 import time
 from typing import Any
 
@@ -260,3 +261,55 @@ def test_a_driver_restarted_after_sigkill_commands_before_its_dead_predecessor_t
     res = wait_future(wait_future(obs.reach.send_goal_async(reach_goal(START_CMC, 2.0)), 30.0).get_result_async(),
                       120.0)
     assert res.status == 4, (res.result.message, second.output()[-1500:])
+
+
+# A driver whose control cycle raises: the exception is injected from outside (the node's module run
+# by `python -c`, its controller's step replaced once a goal runs), no test path in the driver itself.
+RAISE_IN_STEP = """
+import sys
+from {module} import {cls} as C
+step = C.step
+calls = [0]
+def failing(self, *a, **k):
+    calls[0] += self.{busy}
+    if calls[0] > 100:                  # 0.2 s into the goal at 500 Hz
+        raise RuntimeError("injected fault in the control cycle")
+    return step(self, *a, **k)
+C.step = failing
+from {node} import main
+sys.exit(main(["{script}", "--ros-args", {params}]))
+"""
+STEP_OF = {"arm": ("manus_driver.reach", "ReachController", "busy", "manus_driver.node"),
+           "hand": ("dlr_hand_driver.controller", "GraspController", "busy", "dlr_hand_driver.node")}
+
+
+@pytest.mark.parametrize("which", ["arm", "hand"])
+def test_an_exception_in_the_control_cycle_ends_with_zero_torque_one_line_and_a_failure_exit(
+        which: str, ros_context: Any, spin: Any, node_process: Any) -> None:
+    backend = start_backend(node_process, "realtime")
+    obs = Observer(ros_context)
+    spin(obs)
+    module, cls, busy, node = STEP_OF[which]
+    params = ", ".join(repr(x) for x in ["-p", "trigger:=timer", "-p", "use_sim_time:=true",
+                                         "-p", "state_timeout:=1.0", "-p", "max_saturation_time:=10.0"])
+    code = RAISE_IN_STEP.format(module=module, cls=cls, busy=busy, node=node, script=DRIVERS[which][0],
+                                params=params)
+    proc = node_process(sys.executable, "-c", code)
+    client = obs.reach if which == "arm" else obs.grasp
+    assert client.wait_for_server(timeout_sec=60.0), proc.output()[-1500:]
+    assert wait_for(lambda: obs.commands_since(which, 0.0), 60.0), proc.output()[-1500:]
+    goal = reach_goal(TARGET_CMC, 4.0) if which == "arm" else grasp_goal(*HAND_CLOSE, duration=4.0)
+    handle = wait_future(client.send_goal_async(goal), 30.0)
+    assert handle.accepted
+    exit_code = proc.proc.wait(timeout=120)
+    assert wait_for(lambda: obs.quiet_for(1.0), 60.0)
+    log = proc.output()
+    assert exit_code != 0, log[-2000:]
+    assert "Traceback" not in log and "FATAL" not in log, log[-3000:]
+    errors = [line for line in log.splitlines() if line.startswith("error:")]
+    assert errors == ["error: RuntimeError: injected fault in the control cycle"], log[-2000:]
+    last = obs.last_command(which)
+    assert zero(last), last
+    assert last is not None and last[1] == (["shoulder", "elbow"] if which == "arm" else list(JOINT_NAMES))
+    assert any(not zero(c) for c in obs.commands_since(which, 0.0)), "the goal never moved: nothing was tested"
+    assert backend.alive()

@@ -316,6 +316,30 @@ def spin_until_shutdown(executor: Any, context: Context, stop: Callable[[], bool
         spin_once(timeout_sec=period)
 
 
+def guard_callbacks(node: Node, failed: list[Exception]) -> None:
+    """Wrap the callbacks of ``node``'s timers and subscriptions: an exception is appended to
+    ``failed`` instead of reaching the executor (rclpy's EventsExecutor logs it as ``[FATAL]
+    Exception in ... callback`` with its traceback before it re-raises), so that :func:`run_node`
+    reports it in one line after the node's safe shutdown."""
+    def guarded(fn: Callable[..., Any]) -> Callable[..., Any]:
+        def call(*args: Any) -> Any:
+            try:
+                return fn(*args)
+            except Exception as exc:  # noqa: BLE001 - kept for run_node, which stops and reports it
+                failed.append(exc)
+                return None
+        return call
+
+    for tmr in node.timers:
+        tmr.callback = guarded(tmr.callback)
+    for sub in node.subscriptions:
+        fn = guarded(sub.callback)
+        if sub._callback_type == sub.CallbackType.WithMessageInfo:
+            sub.callback = lambda msg, info, _fn=fn: _fn(msg, info)
+        else:
+            sub.callback = lambda msg, _fn=fn: _fn(msg)
+
+
 def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None, *,
              description: str = "", params_file: str | os.PathLike[str] | None = None,
              node_name: str = "") -> int:
@@ -366,10 +390,14 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None, *,
     node: Node | None = None
     executor = make_executor(kind, context)
     code = 0
+    failed: list[Exception] = []
     try:
         node = factory(context=context)
+        guard_callbacks(node, failed)
         executor.add_node(node)
-        spin_until_shutdown(executor, context, stop.is_set)
+        spin_until_shutdown(executor, context, lambda: stop.is_set() or bool(failed))
+        if failed:
+            raise failed[0]
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ConfigError, ValueError, ParameterException) as exc:  # e.g. -p kp:=abc: one line naming it
