@@ -313,3 +313,49 @@ def test_an_exception_in_the_control_cycle_ends_with_zero_torque_one_line_and_a_
     assert last is not None and last[1] == (["shoulder", "elbow"] if which == "arm" else list(JOINT_NAMES))
     assert any(not zero(c) for c in obs.commands_since(which, 0.0)), "the goal never moved: nothing was tested"
     assert backend.alive()
+
+
+TRACKING_REASONS = ("path tolerance", "max_saturation_time", "saturated")
+
+
+def test_noisy_encoders_abort_both_goals_by_tracking_supervision_then_new_goals_succeed(
+        ros_context: Any, spin: Any, node_process: Any) -> None:
+    """Measured positions off by 0.3 rad (std; the backend's fault injection, as a failing encoder):
+    neither joint can follow its trajectory as measured, so both goals abort with the tracking reason,
+    ERROR on /diagnostics, and the drivers hold the measured position; with the noise off, new goals
+    succeed."""
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    backend = start_backend(node_process, "lockstep")
+    arm, hand = drivers(node_process, "lockstep")          # lockstep: the drivers' default tolerances
+    obs = Observer(ros_context)
+    params = AsyncParameterClient(obs, "/sim_backend")
+    spin(obs)
+    up(obs, [backend, arm, hand])
+    assert params.wait_for_services(timeout_sec=60.0)
+    t_goals = time.monotonic()
+    reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE, duration=4.0)
+    assert wait_for(lambda: moving(obs, t_goals), 60.0)
+    t_fault = time.monotonic()
+    res = wait_future(params.set_parameters([Parameter("fault_noise_position_std", value=0.3)]), 30.0).results[0]
+    assert res.successful, res.reason
+    for h, which in ((reach, "arm"), (grasp, "hand")):
+        r = wait_future(h.get_result_async(), 120.0)
+        assert r.status == ABORTED and any(k in r.result.message for k in TRACKING_REASONS), (which, r.result.message)
+        assert_error(obs, which, t_fault, "tracking supervision")
+    # the safe state: holding (bounded, finite torques), not zero torque and not the trajectory
+    t_hold = time.monotonic()
+    assert wait_for(lambda: all(len(obs.commands_since(w, t_hold)) > 20 for w in DRIVERS), 60.0)
+    limits = {"arm": ARM.dynamics.torque_limits, "hand": None}
+    for which in DRIVERS:
+        for c in obs.commands_since(which, t_hold):
+            assert all(math.isfinite(e) for e in c[2]), c
+            if limits[which] is not None:
+                assert all(abs(e) <= lim + 1e-9 for e, lim in zip(c[2], limits[which], strict=True)), c
+    res = wait_future(params.set_parameters([Parameter("fault_noise_position_std", value=0.0)]), 30.0).results[0]
+    assert res.successful, res.reason
+    reach, grasp = send_both(obs, START_CMC, (HAND_CLOSE[0], [math.radians(10.0)] * 4))
+    for h in (reach, grasp):
+        r = wait_future(h.get_result_async(), 120.0)
+        assert r.status == 4, r.result.message
