@@ -50,6 +50,14 @@ BoolArray = NDArray[np.bool_]
 
 #: Relative step (of the joint's range) used to test whether the objective still falls inside a bound.
 _BACK_STEP = 1e-6
+#: Points probed ahead per round by :func:`_first_boundary` (speed only: the result does not depend on it).
+_PROBES = 16
+#: Floor of a projected link's squared length (m^2) in :func:`_seg` (a link along the axis: its start point).
+_TINY = 1e-300
+#: Resolution (rad) of :func:`_first_boundary`'s certification: a cell this narrow, feasible at both
+#: ends, counts as feasible, and a cell this narrow bracketing a boundary goes to the root search
+#: (an overlap on the path to the result, undetected, is at most lipschitz x this / 2).
+_BRACKET_WIDTH = 1e-6
 
 
 @dataclass(frozen=True)
@@ -108,7 +116,8 @@ class FingerSolution:
 
     ``mcp``, ``pip`` (rad), ``D`` (4, n): MCP, PIP, DIP and TIP distances from the axis; ``clear``
     (3, n): proximal, middle and distal link clearances (m, negative = overlap); ``ok``: a
-    posture inside the limits with every clearance >= 0 exists.
+    posture inside the limits with every clearance >= 0 exists; ``skipped``: problems whose cost
+    still falls inside the MCP bound but were left on it (``skip_inner``: an upper bound only).
     """
 
     mcp: Array
@@ -116,6 +125,7 @@ class FingerSolution:
     D: Array
     clear: Array
     ok: BoolArray
+    skipped: BoolArray
 
 
 @dataclass(frozen=True, eq=False)
@@ -164,10 +174,8 @@ def _w(P: _Problems, phi: Array) -> tuple[Array, Array]:
 
 def _seg(x: Array, y: Array, vx: Array, vy: Array) -> Array:
     """Distance from the origin of the projected segment from (x, y) along (vx, vy)."""
-    vv = vx * vx + vy * vy
-    with np.errstate(invalid="ignore", divide="ignore"):
-        s = np.clip(-(x * vx + y * vy) / vv, 0.0, 1.0)
-    s = np.where(vv > 0.0, s, 0.0)
+    vv = np.maximum(vx * vx + vy * vy, _TINY)  # a link of zero projected length: its start point
+    s = np.minimum(np.maximum(-(x * vx + y * vy) / vv, 0.0), 1.0)
     px, py = x + s * vx, y + s * vy
     return np.sqrt(px * px + py * py)
 
@@ -227,49 +235,76 @@ def _last_feasible(fn: Callable[[Array], Array], lo: Array, hi: Array, f_lo: Arr
     return lo
 
 
-def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, hi: Array, f_lo: Array, lipschitz: float, tol: float,
-                    max_iter: int) -> Array:
+def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, hi: Array, f_lo: Array, lipschitz: float,
+                    tol: float, max_iter: int) -> Array:
     """The end x of the feasible interval ``[lo, x]`` of ``fn >= 0`` (``fn(lo) >= 0``), within ``tol``.
 
     ``fn(x, i)`` evaluates the problems of indices ``i`` at ``x``.
 
     ``fn`` changes by at most ``lipschitz`` per unit of x (a bound: it is a clearance of links
-    turning about a joint), so ``fn(x) / lipschitz`` is a step that cannot cross the boundary: the
-    search marches by such steps and probes 4 steps ahead; a negative probe brackets the boundary,
-    which :func:`_last_feasible` then finds. A feasible interval ends at ``hi`` only when the march
-    reaches it; a violation further on (where the feasible set would be split) is never jumped over
-    by a safe step.
+    turning about a joint), so a cell ``[a, b]`` with ``fn(a), fn(b) >= 0`` and
+    ``fn(a) + fn(b) > lipschitz (b - a)`` is feasible throughout (``fn >= (fn(a) + fn(b) -
+    lipschitz (b - a)) / 2 > 0`` on it): such a cell is *certified*. Every round evaluates
+    :data:`_PROBES` points at a spacing h ahead of the current point x (all problems at once) and
+    moves x over the certified cells only, so a violation (a split feasible set) is never jumped
+    over. The first cell that is not certified is subdivided in the next round; a cell whose end
+    is infeasible brackets the boundary and, once narrower than :data:`_BRACKET_WIDTH`, is handed
+    to :func:`_last_feasible`. The probes never pass the first infeasible point known. A cell
+    narrower than :data:`_BRACKET_WIDTH` that is feasible at both ends counts as certified: the
+    path from ``lo`` to the result may graze the object by at most ``lipschitz _BRACKET_WIDTH / 2``
+    (5e-8 m with this hand), far below the contact tolerance.
     """
+    g = _PROBES
+    steps = np.arange(1, g + 1, dtype=float)[None, :]
     x, fx = lo.copy(), f_lo.copy()
-    out = np.full(lo.shape, np.nan)
+    b = hi.copy()  # the first infeasible point known (hi until one is found)
+    h = (hi - lo) / g
+    out = hi.copy()
     b_lo, b_hi, bf_lo, bf_hi = lo.copy(), hi.copy(), f_lo.copy(), f_lo.copy()
     bracketed = np.zeros(lo.shape, bool)
-    live = np.ones(lo.shape, bool)
+    live = hi > lo
     for _ in range(max_iter):
         idx = np.nonzero(live)[0]
         if idx.size == 0:
             break
-        step = np.maximum(fx[idx], 0.0) / lipschitz
-        safe = np.minimum(x[idx] + step, hi[idx])
-        probe = np.minimum(x[idx] + 4.0 * step, hi[idx])
-        vals = fn(np.concatenate([safe, probe]), np.concatenate([idx, idx]))
-        f_safe, f_probe = vals[: idx.size], vals[idx.size:]
-        at_end = safe >= hi[idx]
-        converged = step <= tol
-        hit = (f_probe < 0.0) & (probe > safe) & ~at_end & ~converged & (f_safe >= 0.0)
-        finished = at_end | converged | (f_safe < 0.0)
-        # at the end or converged: the feasible interval ends at safe (or at x if safe is infeasible)
-        fin = idx[finished & ~hit]
-        sel = (finished & ~hit)
-        out[fin] = np.where(f_safe[sel] >= 0.0, safe[sel], x[idx][sel])
-        bi = idx[hit]
-        b_lo[bi], bf_lo[bi], b_hi[bi], bf_hi[bi] = safe[hit], f_safe[hit], probe[hit], f_probe[hit]
-        bracketed[bi] = True
-        live[fin] = False
-        live[bi] = False
-        cont = idx[~finished & ~hit]
-        x[cont], fx[cont] = safe[~finished & ~hit], f_safe[~finished & ~hit]
-    out = np.where(np.isnan(out) & ~bracketed, x, out)  # iterations exhausted: the last safe point
+        X = np.empty((idx.size, g + 1))
+        X[:, 0] = x[idx]
+        X[:, 1:] = np.minimum(x[idx, None] + h[idx, None] * steps, b[idx, None])
+        F = np.empty_like(X)
+        F[:, 0] = fx[idx]
+        F[:, 1:] = fn(X[:, 1:].reshape(-1), np.repeat(idx, g)).reshape(idx.size, g)
+        fa, fb, w = F[:, :-1], F[:, 1:], X[:, 1:] - X[:, :-1]
+        cert = (fa >= 0.0) & (fb >= 0.0) & ((fa + fb > lipschitz * w) | (w <= _BRACKET_WIDTH))
+        unc = ~cert
+        has = unc.any(axis=1)
+        k = np.argmax(unc, axis=1)
+        neg = F < 0.0
+        # certified to the last probe: done at hi, else move there; the spacing grows again (up to
+        # the span left to the first infeasible point known, in g cells)
+        done = ~has & (X[:, -1] >= hi[idx])
+        out[idx[done]] = hi[idx[done]]
+        live[idx[done]] = False
+        adv = ~has & ~done
+        ja = idx[adv]
+        x[ja], fx[ja] = X[adv, -1], F[adv, -1]
+        h[ja] = np.minimum(h[ja] * g, (b[ja] - x[ja]) / g)
+        # the first cell that is not certified: move to its start and subdivide it
+        ia = np.nonzero(has)[0]
+        ka = k[ia]
+        xa, xb, va, vb = X[ia, ka], X[ia, ka + 1], F[ia, ka], F[ia, ka + 1]
+        j = idx[ia]
+        x[j], fx[j] = xa, va
+        any_neg = neg[ia].any(axis=1)
+        first_neg = np.argmax(neg[ia], axis=1)
+        b[j] = np.where(any_neg, X[ia, first_neg], b[j])
+        h[j] = (xb - xa) / g
+        narrow = (vb < 0.0) & (xb - xa <= _BRACKET_WIDTH)
+        jb = j[narrow]
+        b_lo[jb], b_hi[jb], bf_lo[jb], bf_hi[jb] = xa[narrow], xb[narrow], va[narrow], vb[narrow]
+        bracketed[jb] = True
+        live[jb] = False
+    stuck = live & ~bracketed
+    out[stuck] = x[stuck]  # iterations exhausted: the last point reached through certified cells
     bi = np.nonzero(bracketed)[0]
     if bi.size:
         def sub(v: Array, i: NDArray[np.intp] = bi) -> Array:
@@ -367,21 +402,30 @@ def solve_fingers(hand: HandModel, d: Array, alpha: Array, r: Array, o: CoupledO
 
         mmax[need] = _first_boundary(clear_m, lo[need], hi[need], c_lo[need], sum(h.a), o.xtol_angle, o.max_iter)
     # The cost still falls when the MCP moves back from its bound: golden-section search below it.
+    # The best PIPs at the bound and just behind it come from one call (2 n problems).
     back = mmax - _BACK_STEP * (mhi - mlo)
-    at, behind = _cost(h, P, mmax, o), _cost(h, P, back, o)
+    P2 = _subset(P, np.concatenate([np.arange(n), np.arange(n)]))
+    m2 = np.concatenate([mmax, back])
+    pip2, ok2 = _pip_star(h, P2, m2, o)
+    pts2, _ = _chain(h, P2, m2, pip2)
+    cost2 = np.where(ok2, np.hypot(*pts2[1]) + np.hypot(*pts2[2]), np.inf)
+    at, behind = cost2[:n], cost2[n:]
     interior = ok & (behind < at) & (mmax > mlo)
+    skipped = np.zeros(n, bool)
     if skip_inner is not None:
+        skipped = interior & skip_inner
         interior &= ~skip_inner
     inner = np.nonzero(interior)[0]
-    mcp = mmax
+    mcp, pip, ok_p = mmax, pip2[:n], ok2[:n]
     if inner.size:
         Q = _subset(P, inner)
         mcp = mmax.copy()
         mcp[inner] = _golden(lambda x: _cost(h, Q, x, o), lo[inner], mmax[inner], o.xtol_interior, o.max_iter)
-    pip, ok2 = _pip_star(h, P, mcp, o)
+        pip, ok_p = pip.copy(), ok_p.copy()
+        pip[inner], ok_p[inner] = _pip_star(h, Q, mcp[inner], o)
     pts, clear = _chain(h, P, mcp, pip)
     D = np.stack([np.hypot(x, y) for x, y in pts])
-    return FingerSolution(mcp, pip, D, clear, ok & ok2)
+    return FingerSolution(mcp, pip, D, clear, ok & ok_p, skipped)
 
 
 def lower_bound(hand: HandModel, fingers: tuple[str, ...], d: Array, alpha: Array, r: Array) -> Array:
@@ -429,6 +473,15 @@ class CoupledMinimum:
     f: float
     evaluations: int
     iterations: int
+    solution: FingerSolution | None = None  # the four fingers' postures there (4 problems), if kept
+
+
+def placement(sol: FingerSolution, i: int, m: int) -> FingerSolution | None:
+    """Placement ``i`` of ``m`` in a finger-major solution (its 4 problems); None if it was skipped."""
+    j = np.arange(4) * m + i
+    if sol.skipped[j].any():
+        return None
+    return FingerSolution(sol.mcp[j], sol.pip[j], sol.D[:, j], sol.clear[:, j], sol.ok[j], sol.skipped[j])
 
 
 def _local_minima(F: Array, k: int) -> list[int]:
@@ -472,9 +525,19 @@ def minimize_coupled(hand: HandModel, fingers: tuple[str, ...], r: float, alpha:
                  @ (sol0.D[0] + sol0.D[1] + sol0.D[2] - 3.0 * np.tile(Rg, 4)).reshape(4, -1), np.inf)
     cutoff = float(np.min(U))
     F = U.copy()
-    redo = np.nonzero(lower_bound(hand, fingers, Dg, Ag, Rg) < cutoff)[0]
+    # Where no finger was left on its MCP bound with the cost still falling, U is f already.
+    skipped = sol0.skipped.reshape(4, -1).any(axis=0)
+    redo = np.nonzero((lower_bound(hand, fingers, Dg, Ag, Rg) < cutoff) & skipped)[0]
+    sol_redo = None
     if redo.size:
-        F[redo], _ = coupled_objective(hand, fingers, Dg[redo], Ag[redo], Rg[redo], o)
+        F[redo], sol_redo = coupled_objective(hand, fingers, Dg[redo], Ag[redo], Rg[redo], o)
+
+    def grid_solution(i: int, j: int) -> FingerSolution | None:
+        flat = i * n_a + j
+        hit = np.nonzero(redo == flat)[0]
+        if hit.size and sol_redo is not None:
+            return placement(sol_redo, int(hit[0]), redo.size)
+        return placement(sol0, flat, D.size)
     evals = D.size
     F = F.reshape(D.shape)
     starts: list[tuple[int, int]] = []
@@ -496,11 +559,10 @@ def minimize_coupled(hand: HandModel, fingers: tuple[str, ...], r: float, alpha:
         return None
     sd = dg[1] - dg[0] if grid_d > 1 else 0.0
     sa = ag[1] - ag[0] if n_a > 1 else 0.0
-    best: tuple[float, float, float] | None = None
     iters = 0
     # Zoom every start at once: each round evaluates zoom_points (x zoom_points) points around each
     # start's best point, between its neighbours, until the spacing is below the tolerance.
-    cur = [(float(dg[i]), float(ag[j]), float(F[i, j])) for i, j in starts]
+    cur = [(float(dg[i]), float(ag[j]), float(F[i, j]), grid_solution(i, j)) for i, j in starts]
     k = o.zoom_points
     while sd > o.xtol_d or sa > o.xtol_alpha:
         iters += 1
@@ -509,29 +571,27 @@ def minimize_coupled(hand: HandModel, fingers: tuple[str, ...], r: float, alpha:
         offs_d = (np.arange(k) - (k - 1) / 2.0) * nd if sd > o.xtol_d else np.zeros(1)
         offs_a = (np.arange(k) - (k - 1) / 2.0) * na if sa > o.xtol_alpha else np.zeros(1)
         pts_d, pts_a = [], []
-        for d0, a0, _ in cur:
+        for d0, a0, _, _ in cur:
             dd, aa = np.meshgrid(np.clip(d0 + offs_d, d_range[0], d_range[1]),
                                  np.clip(a0 + offs_a, a_lo, a_hi), indexing="ij")
             pts_d.append(dd.reshape(-1))
             pts_a.append(aa.reshape(-1))
         Dz, Az = np.concatenate(pts_d), np.concatenate(pts_a)
-        Fz, _ = coupled_objective(hand, fingers, Dz, Az, np.full(Dz.size, r), o, cutoff)
+        Fz, solz = coupled_objective(hand, fingers, Dz, Az, np.full(Dz.size, r), o, cutoff)
         evals += Dz.size
         per = Dz.size // len(cur)
         nxt = []
-        for s, (d0, a0, f0) in enumerate(cur):
+        for s, c0 in enumerate(cur):
             seg = Fz[s * per:(s + 1) * per]
             j = int(np.argmin(seg))
-            if seg[j] < f0:
-                nxt.append((float(Dz[s * per + j]), float(Az[s * per + j]), float(seg[j])))
+            if seg[j] < c0[2]:
+                q = s * per + j
+                nxt.append((float(Dz[q]), float(Az[q]), float(seg[j]), placement(solz, q, Dz.size)))
             else:
-                nxt.append((d0, a0, f0))
+                nxt.append(c0)
         cur = nxt
         sd, sa = nd, na
         if iters > o.max_iter:
             break
-    for cand_ in cur:
-        if best is None or cand_[2] < best[2]:
-            best = cand_
-    assert best is not None
-    return CoupledMinimum(best[0], best[1], best[2], evals, iters)
+    best = min(cur, key=lambda c: c[2])
+    return CoupledMinimum(best[0], best[1], best[2], evals, iters, best[3])

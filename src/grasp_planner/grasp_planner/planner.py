@@ -1029,7 +1029,8 @@ def plan_coupled(
             f"coupled formulation: no placement of the hand has a posture with every joint inside its limits and no "
             f"link inside the cylinder of radius {r:.4f} m (DIP = PIP)")
     d, alpha = m.d, m.alpha
-    sol = solve_fingers(hd, np.array([d]), np.array([alpha]), np.array([r]), o)
+    sol = m.solution if m.solution is not None else solve_fingers(hd, np.array([d]), np.array([alpha]),
+                                                                  np.array([r]), o)
     t = hd.t
     mcp, pip = sol.mcp.tolist(), sol.pip.tolist()
     pts = np.stack([hd.finger_fk(f, mcp[k], pip[k], pip[k]) for k, f in enumerate(LONG_FINGERS)])  # (4, 4, 3)

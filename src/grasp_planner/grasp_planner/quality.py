@@ -18,10 +18,11 @@ Definition (the issue's, as GraspIt! computes its L1 quality):
   hyperplane) has ``epsilon`` 0, ``force_closure`` false and volume 0; the origin outside or on
   the hull gives ``epsilon`` 0 (the volume is still the hull's).
 
-The hull is computed by qhull (``scipy.spatial.ConvexHull``, options ``Qx``, scipy's default for
-6-D) without ``QJ`` (joggling would make a flat set look closed) and without ``Qbb`` (which
-rescales a coordinate); epsilon is the smallest distance from the origin to a facet plane
-(``hull.equations``, in the input's coordinates), oriented with the wrenches' centroid inside.
+The hull is computed by qhull (scipy's wrapper, options ``Qx``, scipy's default for 6-D, not
+triangulated: :func:`_hull`) without ``QJ`` (joggling would make a flat set look closed) and
+without ``Qbb`` (which rescales a coordinate); epsilon is the smallest distance from the origin to
+a facet plane (qhull's facet equations, in the input's coordinates), oriented with the wrenches'
+centroid inside.
 
 Pure numpy/scipy.
 """
@@ -114,12 +115,41 @@ def contact_wrenches(points: ArrayLike, normals: ArrayLike, center: ArrayLike, a
     return np.concatenate([f, tau], axis=-1).reshape(-1, 6)
 
 
+def _hull(W: Array) -> tuple[Array, float]:
+    """The facet planes ``(F, 7)`` and the volume of the convex hull of ``W`` (qhull, :data:`QHULL_OPTIONS`).
+
+    The hull is not triangulated: ``scipy.spatial.ConvexHull`` always adds ``Qt``, which splits each
+    facet holding more than 6 wrenches into simplices (a friction cone's 8 edges lie in a plane, so
+    most facets of a grasp do: about 5,000 simplices for 2,800 planes) and costs about a quarter of
+    the time. The planes and the volume (qhull sums, per facet, the cones from its centrum over its
+    ridges) are the same to rounding: 4e-15 relative on the cases of the design note. scipy's own
+    qhull wrapper (``scipy.spatial._qhull``, the one under ``ConvexHull``) gives the untriangulated
+    hull; without it (another scipy) ``ConvexHull`` is used.
+    """
+    try:
+        from scipy.spatial._qhull import _Qhull
+    except ImportError:  # pragma: no cover - another scipy layout
+        _Qhull = None
+    if _Qhull is not None:
+        q = _Qhull(b"i", np.ascontiguousarray(W), QHULL_OPTIONS.encode(), required_options=b"")
+        try:
+            volume, _ = q.volume_area()
+            _, eq = q.get_hull_facets()
+        finally:
+            q.close()
+        return np.asarray(eq, dtype=float), float(volume)
+    from scipy.spatial import ConvexHull  # pragma: no cover
+
+    hull = ConvexHull(W, qhull_options=QHULL_OPTIONS)  # pragma: no cover
+    return hull.equations, float(hull.volume)  # pragma: no cover
+
+
 def hull_quality(wrenches: ArrayLike) -> tuple[float, float, bool]:
     """``(epsilon, volume, force_closure)`` of the convex hull of 6-D wrenches (module docstring).
 
     Never raises for a degenerate set: it gives ``(0.0, 0.0, False)``.
     """
-    from scipy.spatial import ConvexHull, QhullError
+    from scipy.spatial import QhullError
 
     W = np.asarray(wrenches, dtype=float).reshape(-1, 6)
     if W.shape[0] < 7 or not np.all(np.isfinite(W)):
@@ -129,15 +159,14 @@ def hull_quality(wrenches: ArrayLike) -> tuple[float, float, bool]:
     if sv[-1] <= _RANK_TOL * max(sv[0], 1e-300):
         return 0.0, 0.0, False
     try:
-        hull = ConvexHull(W, qhull_options=QHULL_OPTIONS)
+        equations, volume = _hull(W)
     except (QhullError, ValueError):
         return 0.0, 0.0, False
-    normal, offset = hull.equations[:, :6], hull.equations[:, 6]  # normal . x + offset = 0 on a facet
+    normal, offset = equations[:, :6], equations[:, 6]  # normal . x + offset = 0 on a facet
     inside = W.mean(axis=0)
     flip = normal @ inside + offset > 0.0  # qhull's normals point outward; make sure of it
     dist = np.where(flip, offset, -offset) / np.linalg.norm(normal, axis=1)  # > 0: origin on the inner side
     eps = float(np.min(dist))
-    volume = float(hull.volume)
     scale = float(np.max(np.abs(W)))
     if eps <= _RANK_TOL * scale:
         return 0.0, volume, False
