@@ -13,7 +13,7 @@ from sim_backend.engine import ENGINES, build_engine
 from sim_backend.hold import DIRECTIONS, HoldSettings, HoldTest, unavailable
 from sim_backend.mujoco_engine import MujocoEngine
 from sim_backend.simulator import default_parameters
-from support.engine_loop import engine_for, hold_controls, reach_and_grasp
+from support.engine_loop import engine_for, hold_controls, reach_and_grasp, strong_arm
 
 CASE_A, CASE_C = 0.0224, 0.0158
 FINGER_JOINTS = [JOINT_NAMES.index(f"{f}_{k}") for f in ("index", "middle", "ring", "little") for k in ("mcp", "pip")]
@@ -47,16 +47,18 @@ def test_model_is_built_from_the_yaml_files_and_its_mjcf_loads_in_mujoco() -> No
 
 @pytest.mark.parametrize("radius", [CASE_A, CASE_C], ids=["A", "C"])
 def test_cross_check_with_the_builtin_engine(radius: float) -> None:
-    builtin = reach_and_grasp(engine_for("builtin", radius))
-    mj = reach_and_grasp(engine_for("mujoco", radius, **LIKE_BUILTIN))
+    # The builtin engine's arm never carries the finger forces; on MuJoCo, with the object welded to the
+    # world and no palm contact, the fingers' squeeze loads the arm beyond its motors: both run the arm
+    # with motors strong enough to hold (see support/engine_loop.py), so that neither hand moves.
+    builtin = reach_and_grasp(engine_for("builtin", radius, arm=strong_arm()))
+    mj = reach_and_grasp(engine_for("mujoco", radius, arm=strong_arm(), **LIKE_BUILTIN))
     # the arm's reach: within 1 mm of the builtin engine's (and of the goal)
     assert np.linalg.norm(mj["reach_ee"] - builtin["reach_ee"]) < 1e-3
     assert np.linalg.norm(mj["reach_ee"] - mj["goal_ee"]) < 1e-3
     diff = np.abs(mj["mean_angles_deg"][FINGER_JOINTS] - builtin["mean_angles_deg"][FINGER_JOINTS])
-    # Case A agrees within 2 deg. Case C does not (up to about 4.6 deg on the MCPs): both engines end
-    # in a PD equilibrium on the frictionless surface (tangential torque within the joint friction),
-    # but not the same one; the report of issue 13 says so. Its bound here is what it measured.
-    assert float(np.max(diff)) < (2.0 if radius == CASE_A else 5.0), diff
+    assert float(np.max(diff)) < 2.0, diff
+    # the hand stayed where the reach put it (the finger forces moved neither engine's arm)
+    assert np.linalg.norm(mj["cmc_end"] - builtin["cmc_end"]) < 2e-4
 
 
 def test_lockstep_runs_are_bit_identical() -> None:
