@@ -16,11 +16,10 @@ engine. :func:`strong_arm` is the arm with motors that can hold that load, for t
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
-import dataclasses
-
 from grasp_common.arm_model import ArmModel, load_arm
 from grasp_common.config import node_parameters
 from grasp_common.hand_model import JOINT_NAMES, load_hand
@@ -102,6 +101,7 @@ def reach_and_grasp(sim: Engine, close_s: float = 2.5) -> dict[str, Any]:
     kp = np.array([g[k][0] for k in kind])
     kd = np.array([g[k][1] for k in kind])
     tmax = np.array([g[k][2] for k in kind])
+    tmax[[k == "dip" for k in kind]] = 0.0   # the driver never drives the DIP (coupled 1:1 to the PIP)
     open_q = np.radians([0.0, 5.0, 5.0, 5.0] * 5)
     cycles = int(round((REACH_S + SETTLE_S + close_s) * 500))
     reach_ee = None

@@ -292,7 +292,8 @@ class TrialExecutive(Node):
         self.phase = PhaseState(phase, time.monotonic() + wall_timeout)
         what = {"scene": "placing the object in the simulation", "plan": "planning the grasp",
                 "home": "moving the arm to the trial's start point", "reach": "reaching (quintic, Cartesian PD)",
-                "grasp": "closing the hand (cubic, joint PD)"}.get(phase, "")
+                "grasp": "closing the hand (cubic, joint PD)",
+                "hold": "testing the grasp (table removed: gravity along the axis; then pulls along +-x, +-y, +-z)"}.get(phase, "")
         self.say(f"[{phase}] {what}".rstrip())
 
     # ------------------------------------------------------------------ the trial
