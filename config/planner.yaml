@@ -42,7 +42,7 @@ grasp_planner:
       chunk_points: 8192                 # batches run in chunks of ~this many grid points (speed only)
       # The coupled formulation (same d grid and n_starts): per finger the MCP and PIP on the boundary
       # of the feasible set, found by root searches to coupled_xtol_angle; an optimum inside the limits
-      # by golden-section search to coupled_xtol_interior; d (alpha) by zooming coupled_zoom_points
+      # by k-section search to coupled_xtol_interior; d (alpha) by zooming coupled_zoom_points
       # points between a grid minimum's neighbours until the spacing is below coupled_xtol_d
       # (coupled_xtol_alpha): f is very flat in d near its optimum, so the search converges on d.
       coupled_xtol_angle: 1.0e-12        # rad

@@ -147,9 +147,10 @@ def test_human_output(node: PlannerProcess) -> None:
 
 
 def test_concurrent_clients_each_get_their_own_answer(node: PlannerProcess, context: Any) -> None:
-    """8 clients x 50 requests, alternating objects: every response is its own request's plan (each
-    answer carries its grasp quality, a 6-D convex hull of some ms: fewer requests than before it)."""
-    n_clients, n_requests = 8, 50
+    """8 clients at once, 200 requests each, alternating objects: none is lost and every response is
+    its own request's plan (each answer carries its grasp quality, a 6-D convex hull: about 2.5 min
+    at load 7 on 2 cores)."""
+    n_clients, n_requests = 8, 200
     radii = (0.015, 0.02, 0.025, 0.03)
 
     def obj(k: int, i: int) -> tuple[tuple[float, float, float], float]:
@@ -179,7 +180,7 @@ def test_concurrent_clients_each_get_their_own_answer(node: PlannerProcess, cont
         for t in threads:
             t.start()
         for t in threads:
-            t.join(timeout=300.0)
+            t.join(timeout=900.0)
     finally:
         for c in clients:
             c.close()

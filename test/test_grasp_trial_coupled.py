@@ -2,7 +2,7 @@
 
 The builtin simulation engine (passed explicitly: the trial's default is MuJoCo) with the trial's default gains: every finger joint
 within 1 deg of its plan for cases A, B and C; with the hand's kp halved or doubled, within 2 deg
-(the plan, not the gains, decides the grasp). The paper formulation's trial says its hand stopped
+for each case too (the plan, not the gains, decides the grasp). The paper formulation's trial says its hand stopped
 short of the plan.
 """
 
@@ -49,12 +49,13 @@ def test_coupled_grasp_is_reached_as_planned(case: str, tmp_path: Path) -> None:
     assert g["reached_quality"]["mu"] == g["planned_quality"]["mu"]
 
 
+@pytest.mark.parametrize("case", ["A", "B", "C"])
 @pytest.mark.parametrize("factor", [0.5, 2.0])
-def test_coupled_grasp_does_not_depend_on_the_gains(factor: float, tmp_path: Path) -> None:
+def test_coupled_grasp_does_not_depend_on_the_gains(case: str, factor: float, tmp_path: Path) -> None:
     args = ["--ros-args"]
     for joint, kp in GAINS.items():
         args += ["-p", f"dlr_hand_driver:gains.{joint}.kp:={kp * factor}"]
-    report = _trial(tmp_path, "A", *args)
+    report = _trial(tmp_path, case, *args)
     assert report["grasp"]["largest_difference_deg"] <= 2.0, report["grasp"]
 
 

@@ -19,10 +19,12 @@ How the optimum is found (design note, "The coupled formulation"):
   touches, so a finger's optimum lies on the boundary of its feasible set: the MCP at the largest
   value at which the proximal link clears the object (and the middle and distal links clear it
   with the PIP at its lower limit), and the PIP at the largest value at which the middle and
-  distal links clear it, both capped by their limits (each boundary is found by a bracketing
-  Illinois root search to ``coupled_xtol_angle``). The boundary point is checked: where the
-  objective still falls when the joint is moved back from it (a stationary point inside), the
-  joint is found by a golden-section search instead, so interior optima are found too.
+  distal links clear it, both capped by their limits. Each boundary is the end of the *first*
+  feasible interval from the lower limit: probes whose cells a Lipschitz bound of the clearance
+  certifies feasible (:func:`_first_boundary`; a split feasible set is never jumped over), then a
+  bracketing Illinois root search to ``coupled_xtol_angle``. The boundary point is checked: where
+  the objective still falls when the joint is moved back from it (a stationary point inside), the
+  joint is found by a k-section search instead, so interior optima are found too.
 - Over d the objective is flat near its optimum (for case A it rises a few micrometres within
   +-0.5 mm) and may have a second local minimum tens of mm away: the d grid of the paper
   formulation is searched globally, the best ``n_starts`` grid minima are refined by zooming
@@ -51,7 +53,18 @@ BoolArray = NDArray[np.bool_]
 #: Relative step (of the joint's range) used to test whether the objective still falls inside a bound.
 _BACK_STEP = 1e-6
 #: Points probed ahead per round by :func:`_first_boundary` (speed only: the result does not depend on it).
-_PROBES = 16
+_PROBES = 32
+#: Ratio of the geometric probes of :func:`_first_boundary` (speed only).
+_RATIO = 0.6
+#: Ratio of the probes past the secant's root (they bracket the boundary, need no certificate).
+_RIGHT_RATIO = 0.25
+#: The largest ratio (a falling clearance much flatter than the Lipschitz bound) and the part of the
+#: secant's slope counted on (speed only).
+_MAX_RATIO = 0.95
+_SLOPE_MARGIN = 0.8
+#: Offsets (rad) of the probes around the boundary of a neighbouring MCP (:func:`_pip_star`'s ``near``):
+#: the boundary moves by about 1e-6 rad for the back step (speed only; else the full search).
+_NEAR_PROBES = np.array([-4e-5, -2e-5, -1e-5, -5e-6, 0.0, 5e-6, 1e-5, 2e-5, 4e-5])
 #: Floor of a projected link's squared length (m^2) in :func:`_seg` (a link along the axis: its start point).
 _TINY = 1e-300
 #: Resolution (rad) of :func:`_first_boundary`'s certification: a cell this narrow, feasible at both
@@ -69,7 +82,7 @@ class CoupledOptions:
     xtol_angle : float
         Joint-angle tolerance of the boundary (root) searches (rad).
     xtol_interior : float
-        Joint-angle tolerance of the golden-section searches for an optimum inside the limits (rad).
+        Joint-angle tolerance of the k-section searches for an optimum inside the limits (rad).
     xtol_d : float
         Grid spacing in d at which the zooming stops (m).
     xtol_alpha : float
@@ -77,7 +90,7 @@ class CoupledOptions:
     zoom_points : int
         Points per zoom step between a minimum's two neighbours (>= 3).
     max_iter : int
-        Iterations of each root or golden-section search.
+        Iterations of each root or k-section search.
     """
 
     xtol_angle: float
@@ -166,9 +179,8 @@ def _subset(P: _Problems, idx: NDArray[np.intp]) -> _Problems:
     return _Problems(P.q01[idx], P.q02[idx], P.ca[idx], P.cr[idx], P.srsa[idx], P.r[idx])
 
 
-def _w(P: _Problems, phi: Array) -> tuple[Array, Array]:
-    """Projection of the unit in-plane direction ``cos phi z_H + sin phi h`` (two components)."""
-    s, c = np.sin(phi), np.cos(phi)
+def _w(P: _Problems, s: Array, c: Array) -> tuple[Array, Array]:
+    """Projection of the unit in-plane direction ``cos phi z_H + sin phi h`` (``s, c`` = sin, cos phi)."""
     return s * P.cr, c * P.ca - s * P.srsa
 
 
@@ -180,33 +192,51 @@ def _seg(x: Array, y: Array, vx: Array, vy: Array) -> Array:
     return np.sqrt(px * px + py * py)
 
 
-def _chain(h: _Hand, P: _Problems, mcp: Array, pip: Array) -> tuple[list[tuple[Array, Array]], Array]:
-    """Projected joint points MCP, PIP, DIP, TIP and the three link clearances (3, n)."""
+def _links(h: _Hand, P: _Problems, sc1: tuple[Array, Array], sc2: tuple[Array, Array],
+           sc3: tuple[Array, Array]) -> tuple[list[tuple[Array, Array]], list[Array]]:
+    """Projected joint points MCP, PIP, DIP, TIP and the three link clearances, from the sines and
+    cosines of the links' angles ``mcp``, ``mcp + pip``, ``mcp + 2 pip``."""
     a1, a2, a3 = h.a
     _, t1, t2, t3 = h.t
     x0, y0 = P.q01, P.q02
-    w1 = _w(P, mcp)
-    w2 = _w(P, mcp + pip)
-    w3 = _w(P, mcp + 2.0 * pip)
-    x1, y1 = x0 + a1 * w1[0], y0 + a1 * w1[1]
-    x2, y2 = x1 + a2 * w2[0], y1 + a2 * w2[1]
-    x3, y3 = x2 + a3 * w3[0], y2 + a3 * w3[1]
-    c = np.stack([_seg(x0, y0, a1 * w1[0], a1 * w1[1]) - (P.r + t1),
-                  _seg(x1, y1, a2 * w2[0], a2 * w2[1]) - (P.r + t2),
-                  _seg(x2, y2, a3 * w3[0], a3 * w3[1]) - (P.r + t3)])
-    return [(x0, y0), (x1, y1), (x2, y2), (x3, y3)], c
+    u1, v1 = _w(P, *sc1)
+    u2, v2 = _w(P, *sc2)
+    u3, v3 = _w(P, *sc3)
+    u1, v1, u2, v2, u3, v3 = a1 * u1, a1 * v1, a2 * u2, a2 * v2, a3 * u3, a3 * v3
+    x1, y1 = x0 + u1, y0 + v1
+    x2, y2 = x1 + u2, y1 + v2
+    c = [_seg(x0, y0, u1, v1) - (P.r + t1), _seg(x1, y1, u2, v2) - (P.r + t2), _seg(x2, y2, u3, v3) - (P.r + t3)]
+    return [(x0, y0), (x1, y1), (x2, y2), (x2 + u3, y2 + v3)], c
+
+
+def _add(sa: Array | float, ca: Array | float, sb: Array | float, cb: Array | float) -> tuple[Array, Array]:
+    """sin and cos of a + b from those of a and b."""
+    return sa * cb + ca * sb, ca * cb - sa * sb  # type: ignore[return-value]
+
+
+def _chain(h: _Hand, P: _Problems, mcp: Array, pip: Array) -> tuple[list[tuple[Array, Array]], Array]:
+    """Projected joint points MCP, PIP, DIP, TIP and the three link clearances (3, n)."""
+    sm, cm, sp, cp = np.sin(mcp), np.cos(mcp), np.sin(pip), np.cos(pip)
+    s2, c2 = _add(sm, cm, sp, cp)
+    pts, c = _links(h, P, (sm, cm), (s2, c2), _add(s2, c2, sp, cp))
+    return pts, np.stack(c)
 
 
 def _distal_clear(h: _Hand, P: _Problems, mcp: Array, pip: Array) -> Array:
     """``min(middle, distal)`` clearance at (mcp, pip)."""
-    _, c = _chain(h, P, mcp, pip)
+    sm, cm, sp, cp = np.sin(mcp), np.cos(mcp), np.sin(pip), np.cos(pip)
+    s2, c2 = _add(sm, cm, sp, cp)
+    _, c = _links(h, P, (sm, cm), (s2, c2), _add(s2, c2, sp, cp))
     return np.minimum(c[1], c[2])
 
 
 def _mcp_clear(h: _Hand, P: _Problems, mcp: Array) -> Array:
     """The proximal clearance at ``mcp``, and the others with the PIP at its lower limit."""
-    _, c = _chain(h, P, mcp, np.full_like(mcp, h.pip_lim[0]))
-    return np.min(c, axis=0)
+    sm, cm = np.sin(mcp), np.cos(mcp)
+    sp, cp = math.sin(h.pip_lim[0]), math.cos(h.pip_lim[0])
+    s2, c2 = _add(sm, cm, sp, cp)
+    _, c = _links(h, P, (sm, cm), (s2, c2), _add(s2, c2, sp, cp))
+    return np.minimum(np.minimum(c[0], c[1]), c[2])
 
 
 def _last_feasible(fn: Callable[[Array], Array], lo: Array, hi: Array, f_lo: Array, f_hi: Array, tol: float,
@@ -245,42 +275,61 @@ def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, h
     turning about a joint), so a cell ``[a, b]`` with ``fn(a), fn(b) >= 0`` and
     ``fn(a) + fn(b) > lipschitz (b - a)`` is feasible throughout (``fn >= (fn(a) + fn(b) -
     lipschitz (b - a)) / 2 > 0`` on it): such a cell is *certified*. Every round evaluates
-    :data:`_PROBES` points at a spacing h ahead of the current point x (all problems at once) and
-    moves x over the certified cells only, so a violation (a split feasible set) is never jumped
-    over. The first cell that is not certified is subdivided in the next round; a cell whose end
-    is infeasible brackets the boundary and, once narrower than :data:`_BRACKET_WIDTH`, is handed
-    to :func:`_last_feasible`. The probes never pass the first infeasible point known. A cell
-    narrower than :data:`_BRACKET_WIDTH` that is feasible at both ends counts as certified: the
-    path from ``lo`` to the result may graze the object by at most ``lipschitz _BRACKET_WIDTH / 2``
-    (5e-8 m with this hand), far below the contact tolerance.
+    :data:`_PROBES` points ahead of the current point x (all problems at once) and moves x over
+    the certified cells only, so a violation (a split feasible set) is never jumped over. The
+    probes are evenly spaced until an infeasible point is known; then they crowd geometrically
+    toward the secant's root between x and that point, from both sides (ratios :data:`_RATIO` or
+    more below it, :data:`_RIGHT_RATIO` above), so
+    that one round usually certifies the way to the boundary and brackets it closely. The first
+    cell that is not certified is searched again in the next round (evenly subdivided where the
+    geometric probes made no progress); a cell narrower than :data:`_BRACKET_WIDTH` whose end is
+    infeasible brackets the boundary and goes to :func:`_last_feasible`. A cell that narrow,
+    feasible at both ends, counts as certified: the path from ``lo`` to the result may graze the
+    object by at most ``lipschitz _BRACKET_WIDTH / 2`` (5e-8 m with this hand), far below the
+    contact tolerance.
     """
     g = _PROBES
-    steps = np.arange(1, g + 1, dtype=float)[None, :]
+    g_right = g // 4
+    uni = np.arange(1, g + 1, dtype=float)[None, :]
+    powers = np.arange(1, g - g_right + 1, dtype=float)[None, :]  # toward the root from x
+    right = (_RIGHT_RATIO ** np.arange(g_right, 0, -1, dtype=float))[None, :]  # from the root toward b
+    n = lo.shape[0]
     x, fx = lo.copy(), f_lo.copy()
-    b = hi.copy()  # the first infeasible point known (hi until one is found)
+    b, fb = hi.copy(), np.full(n, np.nan)  # the first infeasible point known and its value (NaN: none yet)
     h = (hi - lo) / g
+    geo = np.zeros(n, bool)
     out = hi.copy()
     b_lo, b_hi, bf_lo, bf_hi = lo.copy(), hi.copy(), f_lo.copy(), f_lo.copy()
-    bracketed = np.zeros(lo.shape, bool)
+    bracketed = np.zeros(n, bool)
     live = hi > lo
     for _ in range(max_iter):
-        idx = np.nonzero(live)[0]
+        idx = np.flatnonzero(live)
         if idx.size == 0:
             break
-        X = np.empty((idx.size, g + 1))
-        X[:, 0] = x[idx]
-        X[:, 1:] = np.minimum(x[idx, None] + h[idx, None] * steps, b[idx, None])
+        m = idx.size
+        xi, bi, fxi = x[idx], b[idx], fx[idx]
+        X = np.empty((m, g + 1))
+        X[:, 0] = xi
+        X[:, 1:] = np.minimum(xi[:, None] + h[idx, None] * uni, bi[:, None])
+        gi = geo[idx]
+        if gi.any():
+            j = np.flatnonzero(gi)
+            xj, bj, fj = xi[j], bi[j], fxi[j]
+            slope = (fj - fb[idx[j]]) / (bj - xj)  # > 0: fj >= 0 > fb
+            c = np.minimum(np.maximum(xj + fj / slope, xj), bj)[:, None]  # the secant's root
+            # cells [c - e, c - rho e] are certified where fn falls at the secant's slope or more
+            q = _SLOPE_MARGIN * slope / lipschitz
+            rho = np.minimum(np.maximum((1.0 - q) / (1.0 + q), _RATIO), _MAX_RATIO)[:, None]
+            X[j, 1:] = np.concatenate([c - (c - xj[:, None]) * rho ** powers, c + (bj[:, None] - c) * right], axis=1)
         F = np.empty_like(X)
-        F[:, 0] = fx[idx]
-        F[:, 1:] = fn(X[:, 1:].reshape(-1), np.repeat(idx, g)).reshape(idx.size, g)
-        fa, fb, w = F[:, :-1], F[:, 1:], X[:, 1:] - X[:, :-1]
-        cert = (fa >= 0.0) & (fb >= 0.0) & ((fa + fb > lipschitz * w) | (w <= _BRACKET_WIDTH))
-        unc = ~cert
-        has = unc.any(axis=1)
-        k = np.argmax(unc, axis=1)
-        neg = F < 0.0
-        # certified to the last probe: done at hi, else move there; the spacing grows again (up to
-        # the span left to the first infeasible point known, in g cells)
+        F[:, 0] = fxi
+        F[:, 1:] = fn(X[:, 1:].reshape(-1), np.repeat(idx, g)).reshape(m, g)
+        fa, fz, w = F[:, :-1], F[:, 1:], X[:, 1:] - X[:, :-1]
+        cert = (fa >= 0.0) & (fz >= 0.0) & ((fa + fz > lipschitz * w) | (w <= _BRACKET_WIDTH))
+        k = np.argmin(cert, axis=1)  # the first cell not certified (0 when all are)
+        rows = np.arange(m)
+        has = ~cert[rows, k]
+        # certified to the last probe: done at hi, else move there (evenly spaced probes widen again)
         done = ~has & (X[:, -1] >= hi[idx])
         out[idx[done]] = hi[idx[done]]
         live[idx[done]] = False
@@ -288,15 +337,20 @@ def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, h
         ja = idx[adv]
         x[ja], fx[ja] = X[adv, -1], F[adv, -1]
         h[ja] = np.minimum(h[ja] * g, (b[ja] - x[ja]) / g)
-        # the first cell that is not certified: move to its start and subdivide it
-        ia = np.nonzero(has)[0]
+        geo[ja] = np.isfinite(fb[ja])
+        # the first cell that is not certified: move to its start; search it (and what follows) again
+        ia = np.flatnonzero(has)
         ka = k[ia]
         xa, xb, va, vb = X[ia, ka], X[ia, ka + 1], F[ia, ka], F[ia, ka + 1]
         j = idx[ia]
         x[j], fx[j] = xa, va
-        any_neg = neg[ia].any(axis=1)
-        first_neg = np.argmax(neg[ia], axis=1)
-        b[j] = np.where(any_neg, X[ia, first_neg], b[j])
+        neg = F[ia] < 0.0
+        any_neg = neg.any(axis=1)
+        first = np.argmax(neg, axis=1)
+        b[j] = np.where(any_neg, X[ia, first], b[j])
+        fb[j] = np.where(any_neg, F[ia, first], fb[j])
+        stalled = gi[ia] & (ka == 0) & (vb >= 0.0)  # the geometric probes made no progress: subdivide evenly
+        geo[j] = np.isfinite(fb[j]) & ~stalled
         h[j] = (xb - xa) / g
         narrow = (vb < 0.0) & (xb - xa <= _BRACKET_WIDTH)
         jb = j[narrow]
@@ -305,67 +359,108 @@ def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, h
         live[jb] = False
     stuck = live & ~bracketed
     out[stuck] = x[stuck]  # iterations exhausted: the last point reached through certified cells
-    bi = np.nonzero(bracketed)[0]
-    if bi.size:
-        def sub(v: Array, i: NDArray[np.intp] = bi) -> Array:
+    bi_ = np.flatnonzero(bracketed)
+    if bi_.size:
+        def sub(v: Array, i: NDArray[np.intp] = bi_) -> Array:
             return fn(v, i)
 
-        out[bi] = _last_feasible(sub, b_lo[bi], b_hi[bi], bf_lo[bi], bf_hi[bi], tol, max_iter)
+        out[bi_] = _last_feasible(sub, b_lo[bi_], b_hi[bi_], bf_lo[bi_], bf_hi[bi_], tol, max_iter)
     return out
 
 
-def _golden(fn: Callable[[Array], Array], lo: Array, hi: Array, tol: float, max_iter: int) -> Array:
-    """A minimum of ``fn`` on [lo, hi] (vectorized golden-section search to ``tol``)."""
-    g = 0.5 * (math.sqrt(5.0) - 1.0)
+def _ksection(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, hi: Array, tol: float,
+              max_iter: int) -> Array:
+    """A minimum of a unimodal ``fn`` on [lo, hi], to ``tol`` (vectorized k-section search).
+
+    ``fn(x, i)`` evaluates the problems of indices ``i`` at ``x``. Every round evaluates
+    :data:`_PROBES` - 1 evenly spaced inner points of each interval and keeps the two cells around
+    the best one (the interval shrinks by ``2 / _PROBES`` a round).
+    """
+    k = _PROBES - 1
+    frac = (np.arange(k + 2, dtype=float) / (k + 1))[None, :]
     a, b = lo.copy(), hi.copy()
-    x1, x2 = b - g * (b - a), a + g * (b - a)
-    f1, f2 = fn(x1), fn(x2)
+    n = lo.shape[0]
+    best = 0.5 * (a + b)
+    rows = np.arange(n)
     for _ in range(max_iter):
         if np.all(b - a <= tol):
             break
-        left = f1 <= f2
-        b = np.where(left, x2, b)
-        a = np.where(left, a, x1)
-        nx = np.where(left, b - g * (b - a), a + g * (b - a))
-        nf = fn(nx)
-        x2, f2, x1, f1 = (np.where(left, x1, nx), np.where(left, f1, nf), np.where(left, nx, x2),
-                          np.where(left, nf, f2))
-    return np.where(f1 <= f2, x1, x2)
+        X = a[:, None] + (b - a)[:, None] * frac
+        F = np.full(X.shape, np.inf)
+        F[:, 1:-1] = fn(X[:, 1:-1].reshape(-1), np.repeat(rows, k)).reshape(n, k)
+        j = np.argmin(F, axis=1)
+        best = X[rows, j]
+        a, b = X[rows, np.maximum(j - 1, 0)], X[rows, np.minimum(j + 1, k + 1)]
+    return best
 
 
-def _pip_star(h: _Hand, P: _Problems, mcp: Array, o: CoupledOptions) -> tuple[Array, BoolArray]:
-    """The best PIP for each MCP (see the module docstring) and whether one exists."""
+def _pip_star(h: _Hand, P: _Problems, mcp: Array, o: CoupledOptions, near: Array | None = None
+              ) -> tuple[Array, BoolArray]:
+    """The best PIP for each MCP (see the module docstring) and whether one exists.
+
+    ``near``: the best PIPs at a neighbouring MCP (:data:`_BACK_STEP` away). The boundary is then
+    the continuation of theirs: the first sign change of the clearance among :data:`_NEAR_PROBES`
+    probes around them, refined by :func:`_last_feasible` (the full search where there is none).
+    """
     plo, phi = h.pip_lim
-    lo = np.full_like(mcp, plo)
-    hi = np.full_like(mcp, phi)
-    c_lo = _distal_clear(h, P, mcp, lo)
-    ok = c_lo >= 0.0
+    n = mcp.shape[0]
+    lo = np.full(n, plo)
+    hi = np.full(n, phi)
     pmax = lo.copy()
-    need = np.nonzero(ok)[0]
+    L = h.a[1] + 2.0 * h.a[2]
+    if near is None:
+        c_lo = _distal_clear(h, P, mcp, lo)
+        ok = c_lo >= 0.0
+        full = ok
+    else:
+        X = np.empty((n, _NEAR_PROBES.size + 1))
+        X[:, 0] = plo
+        X[:, 1:] = np.minimum(np.maximum(near[:, None] + _NEAR_PROBES[None, :], plo), phi)
+        rows = np.repeat(np.arange(n), X.shape[1])
+        F = _distal_clear(h, _subset(P, rows), mcp[rows], X.reshape(-1)).reshape(X.shape)
+        c_lo = F[:, 0]
+        ok = c_lo >= 0.0
+        neg = F[:, 1:] < 0.0
+        change = ~neg[:, :-1] & neg[:, 1:]
+        has = ok & change.any(axis=1)
+        to_hi = ok & ~neg.any(axis=1) & (X[:, -1] >= phi)
+        pmax[to_hi] = phi
+        jb = np.flatnonzero(has)
+        if jb.size:
+            k = np.argmax(change[jb], axis=1) + 1
+            Q = _subset(P, jb)
+            m_ = mcp[jb]
+            pmax[jb] = _last_feasible(lambda x: _distal_clear(h, Q, m_, x), X[jb, k], X[jb, k + 1], F[jb, k],
+                                      F[jb, k + 1], o.xtol_angle, o.max_iter)
+        full = ok & ~has & ~to_hi
+    need = np.flatnonzero(full)
     if need.size:
         Q = _subset(P, need)
         m_ = mcp[need]
         def clear_p(x: Array, i: NDArray[np.intp]) -> Array:
             return _distal_clear(h, _subset(Q, i), m_[i], x)
 
-        pmax[need] = _first_boundary(clear_p, lo[need], hi[need], c_lo[need], h.a[1] + 2.0 * h.a[2], o.xtol_angle,
-                                     o.max_iter)
-    # D_DIP falls toward the bound? Else its (unimodal) minimum lies inside: golden-section search.
+        pmax[need] = _first_boundary(clear_p, lo[need], hi[need], c_lo[need], L, o.xtol_angle, o.max_iter)
+    # D_DIP falls toward the bound? Else its (unimodal) minimum lies inside: k-section search.
     back = pmax - _BACK_STEP * (phi - plo)
-    d_at, d_back = _dip_distance(h, P, mcp, pmax), _dip_distance(h, P, mcp, back)
-    inner = np.nonzero(ok & (d_back < d_at) & (pmax > plo))[0]
+    d2 = _dip_distance(h, _subset(P, np.concatenate([np.arange(n), np.arange(n)])), np.concatenate([mcp, mcp]),
+                       np.concatenate([pmax, back]))
+    inner = np.flatnonzero(ok & (d2[n:] < d2[:n]) & (pmax > plo))
     if inner.size:
         Q = _subset(P, inner)
-        pmax[inner] = _golden(lambda x: _dip_distance(h, Q, mcp[inner], x), lo[inner], pmax[inner],
-                              o.xtol_interior, o.max_iter)
+        m_ = mcp[inner]
+        pmax[inner] = _ksection(lambda x, i: _dip_distance(h, _subset(Q, i), m_[i], x), lo[inner], pmax[inner],
+                                o.xtol_interior, o.max_iter)
     return pmax, ok
 
 
 def _dip_distance(h: _Hand, P: _Problems, mcp: Array, pip: Array) -> Array:
     a1, a2, _ = h.a
-    w1, w2 = _w(P, mcp), _w(P, mcp + pip)
-    x = P.q01 + a1 * w1[0] + a2 * w2[0]
-    y = P.q02 + a1 * w1[1] + a2 * w2[1]
+    sm, cm = np.sin(mcp), np.cos(mcp)
+    u1, v1 = _w(P, sm, cm)
+    u2, v2 = _w(P, *_add(sm, cm, np.sin(pip), np.cos(pip)))
+    x = P.q01 + a1 * u1 + a2 * u2
+    y = P.q02 + a1 * v1 + a2 * v2
     return np.sqrt(x * x + y * y)
 
 
@@ -377,16 +472,9 @@ def _cost(h: _Hand, P: _Problems, mcp: Array, o: CoupledOptions) -> Array:
     return np.where(ok, v, np.inf)
 
 
-def solve_fingers(hand: HandModel, d: Array, alpha: Array, r: Array, o: CoupledOptions,
-                  skip_inner: BoolArray | None = None) -> FingerSolution:
-    """Each long finger's coupled posture at placements ``(d, alpha, r)`` (1-D arrays of m).
-
-    Returns arrays of ``4 m`` problems, finger-major (index first). ``skip_inner`` (4 m): problems
-    whose MCP is left on its bound even where the cost still falls inside it (their value is then
-    an upper bound, used by :func:`coupled_objective` for placements that cannot be optimal).
-    """
-    h = _hand(hand)
-    P = _problems(h, np.asarray(d, float), np.asarray(alpha, float), np.asarray(r, float))
+def _mcp_bound(h: _Hand, P: _Problems, o: CoupledOptions) -> tuple[Array, BoolArray]:
+    """The MCP at the end of its first feasible interval (the PIP at its lower limit), and whether
+    the lower-limit posture is feasible at all."""
     n = P.q01.shape[0]
     mlo, mhi = h.mcp_lim
     lo = np.full(n, mlo)
@@ -401,12 +489,32 @@ def solve_fingers(hand: HandModel, d: Array, alpha: Array, r: Array, o: CoupledO
             return _mcp_clear(h, _subset(Q, i), x)
 
         mmax[need] = _first_boundary(clear_m, lo[need], hi[need], c_lo[need], sum(h.a), o.xtol_angle, o.max_iter)
-    # The cost still falls when the MCP moves back from its bound: golden-section search below it.
+    return mmax, ok
+
+
+def solve_fingers(hand: HandModel, d: Array, alpha: Array, r: Array, o: CoupledOptions,
+                  skip_inner: BoolArray | None = None,
+                  mcp_bound: tuple[Array, BoolArray] | None = None) -> FingerSolution:
+    """Each long finger's coupled posture at placements ``(d, alpha, r)`` (1-D arrays of m).
+
+    Returns arrays of ``4 m`` problems, finger-major (index first). ``skip_inner`` (4 m): problems
+    whose MCP is left on its bound even where the cost still falls inside it (their value is then
+    an upper bound, used by :func:`coupled_objective` for placements that cannot be optimal).
+    ``mcp_bound``: :func:`_mcp_bound` of these problems, when already known.
+    """
+    h = _hand(hand)
+    P = _problems(h, np.asarray(d, float), np.asarray(alpha, float), np.asarray(r, float))
+    n = P.q01.shape[0]
+    mlo, mhi = h.mcp_lim
+    lo = np.full(n, mlo)
+    mmax, ok = mcp_bound if mcp_bound is not None else _mcp_bound(h, P, o)
+    # The cost still falls when the MCP moves back from its bound: k-section search below it.
     # The best PIPs at the bound and just behind it come from one call (2 n problems).
     back = mmax - _BACK_STEP * (mhi - mlo)
+    pip_at, ok_at = _pip_star(h, P, mmax, o)
+    pip_bk, ok_bk = _pip_star(h, P, back, o, near=pip_at)
     P2 = _subset(P, np.concatenate([np.arange(n), np.arange(n)]))
-    m2 = np.concatenate([mmax, back])
-    pip2, ok2 = _pip_star(h, P2, m2, o)
+    m2, pip2, ok2 = np.concatenate([mmax, back]), np.concatenate([pip_at, pip_bk]), np.concatenate([ok_at, ok_bk])
     pts2, _ = _chain(h, P2, m2, pip2)
     cost2 = np.where(ok2, np.hypot(*pts2[1]) + np.hypot(*pts2[2]), np.inf)
     at, behind = cost2[:n], cost2[n:]
@@ -420,7 +528,8 @@ def solve_fingers(hand: HandModel, d: Array, alpha: Array, r: Array, o: CoupledO
     if inner.size:
         Q = _subset(P, inner)
         mcp = mmax.copy()
-        mcp[inner] = _golden(lambda x: _cost(h, Q, x, o), lo[inner], mmax[inner], o.xtol_interior, o.max_iter)
+        mcp[inner] = _ksection(lambda x, i: _cost(h, _subset(Q, i), x, o), lo[inner], mmax[inner], o.xtol_interior,
+                               o.max_iter)
         pip, ok_p = pip.copy(), ok_p.copy()
         pip[inner], ok_p[inner] = _pip_star(h, Q, mcp[inner], o)
     pts, clear = _chain(h, P, mcp, pip)
@@ -516,28 +625,39 @@ def minimize_coupled(hand: HandModel, fingers: tuple[str, ...], r: float, alpha:
     dg = np.linspace(d_range[0], d_range[1], grid_d)
     ag = np.linspace(a_lo, a_hi, n_a) if n_a > 1 else np.array([float(a_lo)])
     D, A = np.meshgrid(dg, ag, indexing="ij")
-    # First the boundary postures everywhere (upper bounds of f); then f exactly where its lower
-    # bound is below the best upper bound (elsewhere no placement can be the optimum).
+    # Upper bounds of f everywhere, each a feasible posture: first the MCP at its bound with the PIP
+    # at its lower limit (U1), then, where the lower bound is below the best U1, the boundary
+    # postures (U); then f exactly where the lower bound is below the best U. Elsewhere no
+    # placement can be the optimum.
     Dg, Ag, Rg = D.reshape(-1), A.reshape(-1), np.full(D.size, r)
-    skip_all = np.ones(4 * D.size, bool)
-    sol0 = solve_fingers(hand, Dg, Ag, Rg, o, skip_all)
-    U = np.where(sol0.ok.reshape(4, -1).all(axis=0), np.array([1.0 if f in fingers else 0.0 for f in LONG_FINGERS])
-                 @ (sol0.D[0] + sol0.D[1] + sol0.D[2] - 3.0 * np.tile(Rg, 4)).reshape(4, -1), np.inf)
-    cutoff = float(np.min(U))
-    F = U.copy()
+    h = _hand(hand)
+    m = D.size
+    w = np.array([1.0 if f in fingers else 0.0 for f in LONG_FINGERS])
+    mm, okm = _mcp_bound(h, _problems(h, Dg, Ag, Rg), o)
+    pts1, _ = _chain(h, _problems(h, Dg, Ag, Rg), mm, np.full(4 * m, h.pip_lim[0]))
+    D1 = sum(np.hypot(x, y) for x, y in pts1[:3])
+    F = np.where(okm.reshape(4, -1).all(axis=0), w @ (D1 - 3.0 * np.tile(Rg, 4)).reshape(4, -1), np.inf)
+    LB = lower_bound(hand, fingers, Dg, Ag, Rg)
+    keep = np.flatnonzero(LB < np.min(F))
+    kp = (np.arange(4)[:, None] * m + keep[None, :]).reshape(-1)
+    sol0 = solve_fingers(hand, Dg[keep], Ag[keep], Rg[keep], o, np.ones(kp.size, bool), (mm[kp], okm[kp]))
+    F[keep] = np.where(sol0.ok.reshape(4, -1).all(axis=0),
+                       w @ (sol0.D[0] + sol0.D[1] + sol0.D[2] - 3.0 * np.tile(Rg[keep], 4)).reshape(4, -1), np.inf)
+    cutoff = float(np.min(F))
     # Where no finger was left on its MCP bound with the cost still falling, U is f already.
     skipped = sol0.skipped.reshape(4, -1).any(axis=0)
-    redo = np.nonzero((lower_bound(hand, fingers, Dg, Ag, Rg) < cutoff) & skipped)[0]
+    redo = keep[(LB[keep] < cutoff) & skipped]
     sol_redo = None
     if redo.size:
         F[redo], sol_redo = coupled_objective(hand, fingers, Dg[redo], Ag[redo], Rg[redo], o)
 
     def grid_solution(i: int, j: int) -> FingerSolution | None:
         flat = i * n_a + j
-        hit = np.nonzero(redo == flat)[0]
+        hit = np.flatnonzero(redo == flat)
         if hit.size and sol_redo is not None:
             return placement(sol_redo, int(hit[0]), redo.size)
-        return placement(sol0, flat, D.size)
+        hit = np.flatnonzero(keep == flat)
+        return placement(sol0, int(hit[0]), keep.size) if hit.size else None
     evals = D.size
     F = F.reshape(D.shape)
     starts: list[tuple[int, int]] = []
