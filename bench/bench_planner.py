@@ -18,7 +18,8 @@ Targets (issue 3): alpha fixed <= 1 ms median, alpha free <= 5 ms, batch >= 5,00
 alpha fixed, >= 20x faster than the straightforward implementation (the literal port). Issue 12
 adds the coupled formulation (alpha fixed, single plans: target <= 5 ms median) and the grasp
 quality of a plan's contacts (``grasp_planner.contacts.analyse``: clearances, contacts and the
-Ferrari-Canny hull; target <= 10 ms median). Wall-clock figures depend on the machine and its
+Ferrari-Canny hull; target <= 10 ms median; qhull's hull of the same wrenches alone is timed too:
+the floor of an exact quality with qhull). Wall-clock figures depend on the machine and its
 load; the ratios are what compare.
 
 Run: ``.venv/bin/python bench/bench_planner.py [--quick] [--objects N] [--batch N] [--seed S]``.
@@ -36,6 +37,7 @@ import numpy as np
 from grasp_common.hand_model import HandModel, load_hand
 from grasp_planner.contacts import analyse
 from grasp_planner.planner import plan_batch, plan_grasp
+from grasp_planner.quality import contact_wrenches, torque_scale, wrench_hull
 from grasp_planner.settings import load_planner_config
 from scipy.optimize import minimize
 
@@ -198,16 +200,23 @@ def run(n_single: int, n_batch: int, n_ref: int, batch_reps: int, seed: int) -> 
     # The coupled formulation (alpha fixed) and the quality of its plans' contacts.
     n_c = max(3, n_single // 10)
     plan_grasp(hand, C[0], A[0], R[0], alpha_mode="fixed", formulation="coupled")
-    tc, tq = [], []
+    tc, tq, th = [], [], []
     for i in range(n_c):
         t0 = time.perf_counter()
         p = plan_grasp(hand, C[i], A[i], R[i], alpha_mode="fixed", formulation="coupled")
         t1 = time.perf_counter()
-        analyse(hand, p, cfg.contact_tolerance, 0.0, cfg.mu, cfg.friction_edges)
+        a = analyse(hand, p, cfg.contact_tolerance, 0.0, cfg.mu, cfg.friction_edges)
         tq.append(time.perf_counter() - t1)
         tc.append(t1 - t0)
+        # the floor of the quality: qhull's hull of the same wrenches alone
+        W = contact_wrenches(np.array([c.point for c in a.contacts]), np.array([c.normal for c in a.contacts]),
+                             p.center_world, p.axis_world, cfg.mu, torque_scale(p.radius), cfg.friction_edges)
+        t2 = time.perf_counter()
+        wrench_hull(W)
+        th.append(time.perf_counter() - t2)
     rows.append(Row("coupled, alpha fixed, single", "vectorized (plan_grasp, formulation coupled)", np.array(tc)))
     rows.append(Row("quality of a coupled plan", "grasp_planner.contacts.analyse (9 contacts, 8 edges)", np.array(tq)))
+    rows.append(Row("quality: its 6-D hull alone", "qhull (72 wrenches, Qx, untriangulated; the floor)", np.array(th)))
     return rows, agree
 
 
@@ -232,7 +241,8 @@ def targets(rows: list[Row]) -> str:
     fs, ff = by[("alpha fixed", "vectorized", False)], by[("alpha free", "vectorized", False)]
     fb, fbf = by[("alpha fixed", "vectorized", True)], by[("alpha free", "vectorized", True)]
     coupled = next(r for r in rows if r.case == "coupled, alpha fixed, single")
-    quality = next(r for r in rows if r.case.startswith("quality"))
+    quality = next(r for r in rows if r.case.startswith("quality of"))
+    hull = next(r for r in rows if r.case.startswith("quality: its"))
     sp = [fs.speedup or 0.0, ff.speedup or 0.0, fb.speedup or 0.0, fbf.speedup or 0.0]
     sm = [fs.speedup_math or 0.0, ff.speedup_math or 0.0, fb.speedup_math or 0.0, fbf.speedup_math or 0.0]
     checks = [
@@ -240,7 +250,8 @@ def targets(rows: list[Row]) -> str:
         (f"alpha free single median {ff.median_ms:.3f} ms <= 5 ms", ff.median_ms <= 5.0),
         (f"alpha fixed batch {1e3 / fb.median_ms:,.0f} plans/s >= 5,000", 1e3 / fb.median_ms >= 5000.0),
         (f"coupled, alpha fixed, single median {coupled.median_ms:.3f} ms <= 5 ms", coupled.median_ms <= 5.0),
-        (f"quality of a plan's contacts median {quality.median_ms:.3f} ms <= 10 ms", quality.median_ms <= 10.0),
+        (f"quality of a plan's contacts median {quality.median_ms:.3f} ms <= 10 ms (qhull's hull alone "
+         f"{hull.median_ms:.3f} ms: the floor of an exact quality with qhull)", quality.median_ms <= 10.0),
         ("speed-up >= 20x over the straightforward implementation (the literal numpy port), single and batch "
          f"(fixed {sp[0]:.1f}x / {sp[2]:.0f}x, free {sp[1]:.0f}x / {sp[3]:.0f}x)", min(sp) >= 20.0),
     ]

@@ -19,7 +19,7 @@ Definition (the issue's, as GraspIt! computes its L1 quality):
   the hull gives ``epsilon`` 0 (the volume is still the hull's).
 
 The hull is computed by qhull (scipy's wrapper, options ``Qx``, scipy's default for 6-D, not
-triangulated: :func:`_hull`) without ``QJ`` (joggling would make a flat set look closed) and
+triangulated: :func:`wrench_hull`) without ``QJ`` (joggling would make a flat set look closed) and
 without ``Qbb`` (which rescales a coordinate); epsilon is the smallest distance from the origin to
 a facet plane (qhull's facet equations, in the input's coordinates), oriented with the wrenches'
 centroid inside.
@@ -115,7 +115,7 @@ def contact_wrenches(points: ArrayLike, normals: ArrayLike, center: ArrayLike, a
     return np.concatenate([f, tau], axis=-1).reshape(-1, 6)
 
 
-def _hull(W: Array) -> tuple[Array, float]:
+def wrench_hull(W: Array) -> tuple[Array, float]:
     """The facet planes ``(F, 7)`` and the volume of the convex hull of ``W`` (qhull, :data:`QHULL_OPTIONS`).
 
     The hull is not triangulated: ``scipy.spatial.ConvexHull`` always adds ``Qt``, which splits each
@@ -159,7 +159,7 @@ def hull_quality(wrenches: ArrayLike) -> tuple[float, float, bool]:
     if sv[-1] <= _RANK_TOL * max(sv[0], 1e-300):
         return 0.0, 0.0, False
     try:
-        equations, volume = _hull(W)
+        equations, volume = wrench_hull(W)
     except (QhullError, ValueError):
         return 0.0, 0.0, False
     normal, offset = equations[:, :6], equations[:, 6]  # normal . x + offset = 0 on a facet
