@@ -46,6 +46,13 @@ trial_executive:
     # that the driver ends the goal as stopped on contact. A plan with links inside the object (paper)
     # is commanded as planned.
     grasp_squeeze_deg: 3.0
+    # The MCPs' squeeze when the object can move (MuJoCo, hardware; the builtin engine's fixed object
+    # takes grasp_squeeze_deg): a squeezed MCP presses the proximal link, whose normal force pushes the
+    # object along the palm toward the wrist and off it, which the palm's friction does not hold: with
+    # 3 deg the object rolls about 1.2 mm toward the wrist in case A and the MCPs follow it 1.2-1.6 deg
+    # past their plan; with 1 deg it rolls about 0.8 mm (the PIPs' squeeze) and every finger joint ends
+    # within 1 deg of its plan, the MCPs within 0.5 deg (grasp_trial.grasp_judge.mcp_squeeze_key).
+    grasp_squeeze_mcp_deg: 1.0
     grasp_contact_window: 0.1        # s: the report's reached contacts are the links touching in any contact sample of
                                      # the last 0.1 s before the grasp's result (the stream runs at the backend's contact_rate)
     grasp_tolerance_deg: 1.0         # deg: the report's grasp is "reached as planned" when every |planned - reached|

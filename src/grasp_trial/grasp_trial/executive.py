@@ -37,7 +37,7 @@ from std_srvs.srv import Trigger
 
 from grasp_interfaces.action import Grasp, Reach
 from grasp_interfaces.srv import PlanGrasp, SetObject
-from grasp_trial.grasp_judge import grasp_targets
+from grasp_trial.grasp_judge import grasp_targets, mcp_squeeze_key
 from grasp_trial.hold import parse_result, run_hold, sim_duration
 from grasp_trial.recording import Recorder, message_class, offered_qos
 from grasp_trial.trial_config import TrialConfig
@@ -418,7 +418,8 @@ class TrialExecutive(Node):
                    target=cmc.tolist(), start_cmc=(start_cmc_now if start_cmc_now is not None else start_cmc).tolist())
         grasp_goal = Grasp.Goal(duration=tr.grasp_duration, clamp_to_limits=tr.clamp_to_limits)
         targets = grasp_targets(plan["joints"], bool(plan.get("feasible")), math.radians(self.p["grasp_squeeze_deg"]),
-                                {n: self.hand.limits_of(n) for n in plan["joints"]})
+                                {n: self.hand.limits_of(n) for n in plan["joints"]},
+                                math.radians(self.p[mcp_squeeze_key(self.run_info.get("engine"))]))
         grasp_goal.target.name = list(targets.keys())
         grasp_goal.target.position = [float(v) for v in targets.values()]
         grasp_handle = None

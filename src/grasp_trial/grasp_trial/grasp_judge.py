@@ -25,11 +25,12 @@ from grasp_trial.trial_config import FINGER_ORDER
 
 
 def grasp_targets(joints: dict[str, float], feasible: bool, squeeze: float,
-                  limits: dict[str, tuple[float, float]]) -> dict[str, float]:
+                  limits: dict[str, tuple[float, float]], mcp_squeeze: float | None = None) -> dict[str, float]:
     """The hand's joint targets for a plan: its joints, and for a feasible plan (links on the surface,
-    none inside) each long finger's MCP, PIP and DIP ``squeeze`` rad further (within the joint
-    limits), so that the links press on the object where the plan puts them instead of stopping in
-    the friction dead band just short of it. ``limits``: per joint name (rad)."""
+    none inside) each long finger's PIP and DIP ``squeeze`` rad further and its MCP ``mcp_squeeze``
+    (default ``squeeze``) further (within the joint limits), so that the links press on the object
+    where the plan puts them instead of stopping in the friction dead band just short of it.
+    ``limits``: per joint name (rad)."""
     if not feasible or squeeze <= 0.0:
         return dict(joints)
     out = dict(joints)
@@ -38,8 +39,21 @@ def grasp_targets(joints: dict[str, float], feasible: bool, squeeze: float,
             name = f"{f}_{j}"
             if name in out:
                 lo, hi = limits[name]
-                out[name] = min(max(out[name] + squeeze, lo), hi) if lo <= out[name] <= hi else out[name]
+                more = squeeze if j != "mcp" or mcp_squeeze is None else mcp_squeeze
+                out[name] = min(max(out[name] + more, lo), hi) if lo <= out[name] <= hi else out[name]
     return out
+
+
+def mcp_squeeze_key(engine: str | None) -> str:
+    """The trial parameter with the MCPs' squeeze: ``grasp_squeeze_deg`` on an object fixed in the world
+    (the builtin engine's), ``grasp_squeeze_mcp_deg`` on one that can move (MuJoCo's, the lab's).
+
+    A squeezed MCP loads the proximal link, whose contact normal on the plan's grasps points along the
+    palm toward the wrist and off the palm (about (+0.4, -0.9) in (x_H, z_H), case A): on a free object
+    that force is not held by the palm's friction, and the object rolls or slides toward the wrist
+    (about 1.2 mm in case A) while the MCPs follow it past their plan. The PIP's squeeze loads the
+    distal link along its normal, mostly into the palm, which the palm holds."""
+    return "grasp_squeeze_deg" if engine == "builtin" else "grasp_squeeze_mcp_deg"
 
 
 REACHED = "reached as planned"
