@@ -63,6 +63,10 @@ def test_colcon_builds_src_and_the_installed_planner_plans_case_a(tmp_path: Path
     env = dict(os.environ)
     env.update(AMENT_PREFIX_PATH=str(VENV), CMAKE_PREFIX_PATH=str(VENV), PYTHONPATH=str(_tools_site()),
                PATH=f"{VENV / 'bin'}{os.pathsep}{env.get('PATH', '')}")
+    # colcon-cmake runs make with -jN -lN (N = CPUs): with the suite's other worker beside it the
+    # load average stays above N, so -l made make compile one file at a time. -jN alone keeps the
+    # same parallelism a developer's build has (a MAKEFLAGS of the user's own wins).
+    env.setdefault("MAKEFLAGS", f"-j{len(os.sched_getaffinity(0))}")
     colcon = [sys.executable, "-c", "import sys; from colcon_core.command import main; sys.argv[0] = 'colcon'; "
               "sys.exit(main())"]
     build = subprocess.run(

@@ -44,6 +44,14 @@ def test_fill_changes_with_seed_and_every_field_is_set() -> None:
     assert all(isinstance(getattr(a, f), bool) for f in same), same
 
 
+def _graph_of(node: Node) -> str:
+    """What ``node``'s graph shows under ``/echo``: for a failure message (which endpoint is missing)."""
+    services = sorted(n for n, _ in node.get_service_names_and_types() if n.startswith("/echo"))
+    topics = sorted(f"{n} (pub {node.count_publishers(n)}, sub {node.count_subscribers(n)})"
+                    for n, _ in node.get_topic_names_and_types() if n.startswith("/echo"))
+    return f"graph: services {services}; topics {topics}"
+
+
 def _roundtrip_all(client_node: Node, run: Any) -> None:
     """Exercise every type through the echo server; ``run`` makes the executor progress."""
     srvs, acts, msgs = types()
@@ -56,7 +64,7 @@ def _roundtrip_all(client_node: Node, run: Any) -> None:
             assert resp == fill(t.Response, seed_of(req)), f"{name}: response differs from the expected echo"
     for name, t in acts.items():
         ac = ThreadSafeActionClient(client_node, t, f"/echo/{name}")
-        assert ac.wait_for_server(timeout_sec=120.0), f"action /echo/{name} never came up"
+        assert ac.wait_for_server(timeout_sec=120.0), f"action /echo/{name} never came up; {_graph_of(client_node)}"
         for seed in SEEDS:
             goal = fill(t.Goal, random.Random(seed))
             expected_seed = seed_of(goal)
@@ -108,6 +116,8 @@ def test_roundtrip_across_processes(ros_context: Any, spin: Any, node_process: A
     spin(client)
     try:
         _roundtrip_all(client, None)
+    except AssertionError as exc:
+        raise AssertionError(f"{exc}\nserver output:\n{proc.output()[-4000:]}") from None
     finally:
         assert proc.alive(), proc.output()
     assert proc.stop() == 0, proc.output()
