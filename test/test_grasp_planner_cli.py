@@ -147,10 +147,11 @@ def test_human_output(node: PlannerProcess) -> None:
 
 
 def test_concurrent_clients_each_get_their_own_answer(node: PlannerProcess, context: Any) -> None:
-    """8 clients at once, 200 requests each, alternating objects: none is lost and every response is
-    its own request's plan (each answer carries its grasp quality, a 6-D convex hull: about 2.5 min
-    at load 7 on 2 cores)."""
-    n_clients, n_requests = 8, 200
+    """8 clients at once, 50 requests each, alternating objects: none is lost and every response is
+    its own request's plan. Each answer carries its grasp quality (a 6-D convex hull, ~20 ms), so
+    1,600 full plans would take minutes on 2 cores; that 8 x 200 requests sent at once lose none is
+    test_grasp_planner_safety's flood (requests the planner refuses at once: the queue is under test)."""
+    n_clients, n_requests = 8, 50
     radii = (0.015, 0.02, 0.025, 0.03)
 
     def obj(k: int, i: int) -> tuple[tuple[float, float, float], float]:
