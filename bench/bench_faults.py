@@ -62,6 +62,9 @@ DISCOVERY_S = 30.0          # bound on the wait for the backend to see the secon
 RECOVERY_S = 30.0           # bound on the wait for a recovery after the second commander left
 INTRUDER_TORQUE = {"arm": 3.0, "hand": 0.5}   # N m on every joint, within the actuators' limits
 ERROR = 2
+MOTION_S = 4.0              # s: the goals' duration (the fault lands within their first second)
+MOTION_ATTEMPTS = 5         # goals sent at most this often before a cell gives up
+MOTION_WAIT_S = 15.0        # wall s to wait for both drivers to move after sending the goals
 FORGE_HOLD_S = 0.06         # wall s the backend is held (SIGSTOP) around a forgery: < state_timeout
 REASONS = {"killed": ("no joint state", "stale"), "frozen": ("no joint state", "stale"), "future": ("stamp",),
            "nan": ("not finite",), "sigint": ("shutting down",)}
@@ -154,14 +157,19 @@ def run_cell(mode: str, fault: str, logdir: Path, env: dict[str, str], limits: d
                 all(d is not None and d[1] < ERROR for d in diags) and all(math.isfinite(float(a)) for a in ages)
         if not spin_until(ready, 60.0):
             raise RuntimeError(f"{mode}/{fault}: the drivers did not come up")
-        obs.reach.send_goal_async(reach_goal(arm_model.ee_to_cmc([-0.1, -0.1])))
-        obs.grasp.send_goal_async(grasp_goal(["index_mcp", "index_pip", "index_dip", "middle_mcp"],
-                                             [math.radians(v) for v in (50, 40, 40, 45)]))
         def moving() -> bool:   # both drivers' latest commands (or the torques the backend applied) non-zero
             with obs.lock:
                 latest = [(obs.states if fault == "commander" else obs.commands)[w][-1:] for w in DRIVERS]
             return all(c and any(e != 0.0 for e in c[0][2]) for c in latest)
-        if not spin_until(moving, 60.0):
+        # the goals, again if a loaded machine aborted them before they moved (a stalled real-time
+        # backend trips the 0.2 s watchdog now and then): the fault must land mid-motion
+        for _attempt in range(MOTION_ATTEMPTS):
+            obs.reach.send_goal_async(reach_goal(arm_model.ee_to_cmc([-0.1, -0.1]), duration=MOTION_S))
+            obs.grasp.send_goal_async(grasp_goal(["index_mcp", "index_pip", "index_dip", "middle_mcp"],
+                                                 [math.radians(v) for v in (50, 40, 40, 45)], duration=MOTION_S))
+            if spin_until(moving, MOTION_WAIT_S):
+                break
+        else:
             raise RuntimeError(f"{mode}/{fault}: no motion")
         if fault in ("future", "nan") and not spin_until(
                 lambda: all(pub.get_subscription_count() >= 1 for pub in forge_pub.values()), 60.0):
