@@ -12,7 +12,7 @@ Each on both engines (``engine``: builtin, mujoco), side by side in one run.
 
 Targets: lockstep real-time factor >= 4 at 1 kHz physics with 500 Hz control (issue 5); the MuJoCo
 engine's lockstep real-time factor with two PD responders at least the builtin engine's (issue 13).
-Run: ``.venv/bin/python bench/bench_sim_backend.py [--quick] [--domain N]``. Noisy shared machines:
+Run: ``.venv/bin/python bench/bench_sim_backend.py [--quick] [--domain N] [--repeat N]``. Noisy shared machines:
 compare the rows of one run with each other, not with another run.
 """
 
@@ -166,12 +166,16 @@ def lockstep_rtf(domain: int, executor: str, scenario: str, sim_seconds: float,
         deadline = time.monotonic() + 60.0
         while sim.sim.time_ns < warm and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
-        w0, s0 = time.perf_counter(), sim.sim.time_ns
+        w0, c0, s0 = time.perf_counter(), time.process_time(), sim.sim.time_ns
         while sim.sim.time_ns < s0 + sim_seconds * 1e9 and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
-        w1, s1 = time.perf_counter(), sim.sim.time_ns
+        w1, c1, s1 = time.perf_counter(), time.process_time(), sim.sim.time_ns
         rtf = (s1 - s0) / 1e9 / (w1 - w0)
-        note = f"{len(sim.sim.world_contacts())} contacts" if scenario == "contact" else ""
+        # CPU time of the whole process (backend and responders) per sim second: less sensitive to the
+        # machine's load than the wall-clock factor
+        note = f"CPU {(c1 - c0) / ((s1 - s0) / 1e9):.2f} s per sim s"
+        if scenario == "contact":
+            note += f"; {len(sim.sim.world_contacts())} contacts"
         if sim.resends:
             note = (note + "; " if note else "") + f"{sim.resends} resends"
         return rtf, note
@@ -188,6 +192,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="short runs (about 15 s in all)")
     ap.add_argument("--domain", type=int, default=None, help="ROS domain id (default: a free one)")
+    ap.add_argument("--repeat", type=int, default=3, help="lockstep runs per engine and configuration, alternating "
+                                                          "between the engines; the row gives the median (default 3)")
     args = ap.parse_args(argv)
     loopback()
     os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="grasp-roslog-"))
@@ -219,20 +225,31 @@ def main(argv: list[str] | None = None) -> int:
     execs = {"single": "SingleThreadedExecutor", "events": "EventsExecutor"}
     measured: dict[tuple[str, str, str], float] = {}
     for executor, scenario in runs:
-        for engine in ENGINES:   # side by side: the engines' rows of one configuration run back to back
-            try:
-                rtf, note = lockstep_rtf(domain, executor, scenario, seconds, engine)
-                measured[(engine, executor, scenario)] = rtf
-                target = "target >= 4" if scenario == "idle" else ""
-                if engine == "mujoco" and ("builtin", executor, scenario) in measured:
-                    ratio = rtf / measured[("builtin", executor, scenario)]
-                    target = (target + "; " if target else "") + f"{ratio:.2f}x builtin's" + (
-                        " (target >= 1)" if scenario == "idle" else "")
-                rows.append((f"{engine}: lockstep RTF, {labels[scenario]}, {execs[executor]}", f"{rtf:.2f}",
-                             "; ".join(x for x in (target, note) if x)))
-            except Exception as exc:  # report, do not hide: one failing row must not lose the others
-                rows.append((f"{engine}: lockstep RTF, {labels[scenario]}, {execs[executor]}", "failed",
-                             repr(exc)[:120]))
+        # side by side: the engines' runs of one configuration alternate, args.repeat times each (the
+        # load of a shared machine drifts by more than the engines differ); the row gives the median
+        results: dict[str, list[tuple[float, str]]] = {e: [] for e in ENGINES}
+        failed: dict[str, str] = {}
+        for _ in range(args.repeat):
+            for engine in ENGINES:
+                try:
+                    results[engine].append(lockstep_rtf(domain, executor, scenario, seconds, engine))
+                except Exception as exc:  # report, do not hide: one failing row must not lose the others
+                    failed[engine] = repr(exc)[:120]
+        for engine in ENGINES:
+            name = f"{engine}: lockstep RTF, {labels[scenario]}, {execs[executor]}"
+            if not results[engine]:
+                rows.append((name, "failed", failed.get(engine, "")))
+                continue
+            ordered = sorted(results[engine])
+            rtf, note = ordered[len(ordered) // 2]
+            measured[(engine, executor, scenario)] = rtf
+            target = "target >= 4" if scenario == "idle" else ""
+            if engine == "mujoco" and ("builtin", executor, scenario) in measured:
+                ratio = rtf / measured[("builtin", executor, scenario)]
+                target = (target + "; " if target else "") + f"{ratio:.2f}x builtin's" + (
+                    " (target >= 1)" if scenario == "idle" else "")
+            runs_note = f"median of {', '.join(f'{r:.2f}' for r, _ in results[engine])}" if args.repeat > 1 else ""
+            rows.append((name, f"{rtf:.2f}", "; ".join(x for x in (target, note, runs_note) if x)))
 
     print(f"\n### sim_backend ({'quick, ' if args.quick else ''}{seconds:g} sim s per row, 1 kHz physics, "
           f"500 Hz lockstep, ROS domain {domain})\n")

@@ -391,6 +391,16 @@ class MujocoEngine:
         for link in LINKS:
             self._geom_info[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"thumb_{link}")] = ("thumb", link, "")
         self._force6 = np.zeros(6)
+        # Per-cycle fast paths: index arrays, views into MjData (valid while this MjData lives), and
+        # which geoms are the hand's (the no-slip switch looks only at the current contacts' geoms).
+        self._arm_qi = np.asarray(self._arm_q, dtype=np.intp)
+        self._arm_vi = np.asarray(self._arm_v, dtype=np.intp)
+        self._hand_qi = np.asarray(self._hand_q, dtype=np.intp)
+        self._hand_vi = np.asarray(self._hand_v, dtype=np.intp)
+        d = self.data
+        self._ctrl, self._qpos, self._qvel, self._qacc = d.ctrl, d.qpos, d.qvel, d.qacc
+        self._hand_geom = (np.asarray(m.geom_contype) & _HAND_GROUP) != 0
+        self._noslip_on = int(m.opt.noslip_iterations)
 
     def _joint_names(self) -> list[str]:
         return [*self.arm_joint_names, "wrist1", "wrist2", *(f"{f}_{k}" for f in LONG_FINGERS for k in JOINTS)]
@@ -496,21 +506,23 @@ class MujocoEngine:
             t1, t2 = float(t[0]), float(t[1])
             self.arm_tau = (min(max(t1, -lim1), lim1), min(max(t2, -lim2), lim2))
         if hand_tau20 is not None:
-            self.hand_tau20 = np.clip(np.asarray(hand_tau20, dtype=float).reshape(-1), -self._limit20, self._limit20)
+            tau = np.asarray(hand_tau20, dtype=float).reshape(-1)
+            self.hand_tau20 = np.minimum(np.maximum(tau, -self._limit20), self._limit20)
         m, d = self.model, self.data
-        ctrl = d.ctrl
+        ctrl = self._ctrl
         ctrl[0], ctrl[1] = self.arm_tau
         ctrl[2:] = self.hand_tau20[4:]
         if n <= 0:
             return
-        qpos, qvel = d.qpos.copy(), d.qvel.copy()
+        qpos, qvel = self._qpos.copy(), self._qvel.copy()
         t_end = d.time + (n - 0.5) * self.dt
         mujoco.mj_step(m, d, nstep=n)
         self.steps += n
         # An unstable model (NaN, Inf or huge values) is reset by MuJoCo, time included: keep the last
-        # good state instead, frozen.
-        if d.time < t_end or not np.isfinite(d.qacc).all():
-            d.qpos[:], d.qvel[:] = qpos, qvel
+        # good state instead, frozen. (A non-finite entry makes the dot product non-finite.)
+        qacc = self._qacc
+        if d.time < t_end or not math.isfinite(float(qacc @ qacc)):
+            self._qpos[:], self._qvel[:] = qpos, qvel
             mujoco.mj_forward(m, d)
             self._fail(d)
         else:
@@ -519,9 +531,12 @@ class MujocoEngine:
     def _update_noslip(self) -> None:
         """No-slip iterations only while the hand touches the object (they keep a held object from
         creeping; an object alone on the table does not need them, and they cost half the step)."""
-        m, d = self.model, self.data
-        held = d.ncon > 0 and bool(np.any(m.geom_contype[d.contact.geom] & _HAND_GROUP))
-        m.opt.noslip_iterations = self.settings.noslip_iterations if held else 0
+        d = self.data
+        held = d.ncon > 0 and bool(self._hand_geom[d.contact.geom].any())
+        want = self.settings.noslip_iterations if held else 0
+        if want != self._noslip_on:
+            self.model.opt.noslip_iterations = want
+            self._noslip_on = want
 
     def _fail(self, d: Any) -> None:
         names = [str(w).rsplit(".", 1)[-1] for w in _WARNINGS if d.warning[w].number]
@@ -535,24 +550,20 @@ class MujocoEngine:
 
     def arm_snapshot(self) -> JointSnapshot:
         """The arm's state now: positions, velocities, applied (saturated) torques."""
-        d = self.data
-        q = d.qpos[self._arm_q]
-        v = d.qvel[self._arm_v]
-        return JointSnapshot(self.time_ns, (float(q[0]), float(q[1])), (float(v[0]), float(v[1])), self.arm_tau)
+        q = self._qpos.take(self._arm_qi).tolist()
+        v = self._qvel.take(self._arm_vi).tolist()
+        return JointSnapshot(self.time_ns, (q[0], q[1]), (v[0], v[1]), self.arm_tau)
 
     def hand_arrays(self) -> tuple[FloatArray, FloatArray, FloatArray]:
         """The hand's 20 positions, velocities and efforts (JOINT_NAMES order), as the builtin engine reports them."""
-        d = self.data
         pos = np.empty((len(JOINT_NAMES) // 4, 4))
         vel = np.zeros_like(pos)
         pos[0] = self._thumb
-        pos[1:] = d.qpos[self._hand_q]
-        vel[1:] = d.qvel[self._hand_v]
-        t = self.hand_tau20.reshape(-1, 4)
-        eff = t.copy()
-        pair = t[1:, 2] + t[1:, 3]
-        eff[1:, 2] = pair
-        eff[1:, 3] = pair
+        self._qpos.take(self._hand_qi, out=pos[1:])
+        self._qvel.take(self._hand_vi, out=vel[1:])
+        eff = self.hand_tau20.reshape(-1, 4).copy()
+        eff[1:, 2] += eff[1:, 3]
+        eff[1:, 3] = eff[1:, 2]
         return pos.reshape(-1), vel.reshape(-1), eff.reshape(-1)
 
     def hand_snapshot(self) -> JointSnapshot:
