@@ -147,8 +147,10 @@ def test_human_output(node: PlannerProcess) -> None:
 
 
 def test_concurrent_clients_each_get_their_own_answer(node: PlannerProcess, context: Any) -> None:
-    """8 clients x 50 requests, alternating objects: every response is its own request's plan (each
-    answer carries its grasp quality, a 6-D convex hull of some ms: fewer requests than before it)."""
+    """8 clients at once, 50 requests each, alternating objects: none is lost and every response is
+    its own request's plan. Each answer carries its grasp quality (a 6-D convex hull, ~20 ms), so
+    1,600 full plans would take minutes on 2 cores; that 8 x 200 requests sent at once lose none is
+    test_grasp_planner_safety's flood (requests the planner refuses at once: the queue is under test)."""
     n_clients, n_requests = 8, 50
     radii = (0.015, 0.02, 0.025, 0.03)
 
@@ -179,7 +181,7 @@ def test_concurrent_clients_each_get_their_own_answer(node: PlannerProcess, cont
         for t in threads:
             t.start()
         for t in threads:
-            t.join(timeout=300.0)
+            t.join(timeout=900.0)
     finally:
         for c in clients:
             c.close()
