@@ -13,6 +13,7 @@ import math
 import os
 import random
 import signal
+import sys
 import time
 from typing import Any
 
@@ -219,3 +220,142 @@ def test_zero_torque_is_the_last_command_on_every_exit(ros_context: Any, spin: A
             assert last[1] == (["shoulder", "elbow"] if which == "arm" else list(JOINT_NAMES))
             p.stop()
     assert signals == 20
+
+
+def test_a_driver_restarted_after_sigkill_commands_before_its_dead_predecessor_times_out(
+        ros_context: Any, spin: Any, node_process: Any) -> None:
+    """SIGKILL leaves the dead driver's DDS participant matched (about 20 s, its participant lease):
+    the backend's arbitration must not count it once its command writer's liveliness lease (0.5 s)
+    ran out, so a driver restarted meanwhile drives the arm again, without waiting for the lease."""
+    backend = start_backend(node_process, "realtime")
+    obs = Observer(ros_context, backend=True)
+    spin(obs)
+    loose = ["state_timeout:=1.0", "max_saturation_time:=10.0", "path_tolerance:=0.5"]   # see drivers()
+    first = start_driver(node_process, "arm", "wall", loose)
+    assert obs.reach.wait_for_server(timeout_sec=60.0), first.output()[-1500:]
+    assert wait_for(lambda: obs.commands_since("arm", 0.0), 60.0)
+    os.killpg(first.proc.pid, signal.SIGKILL)                        # no clean exit: the participant lingers
+    first.proc.wait(timeout=30)
+    t_kill = time.monotonic()
+    second = start_driver(node_process, "arm", "wall", loose)
+    assert wait_for(lambda: obs.commands_since("arm", t_kill), 60.0), second.output()[-1500:]
+    reach = wait_future(obs.reach.send_goal_async(reach_goal(TARGET_CMC, 4.0)), 30.0)   # torques, not zero
+    assert reach.accepted
+
+    def applied_with_the_dead_one_matched() -> bool:
+        """A backend diagnostic below ERROR counting one live and one dead publisher on the arm's topic,
+        and the arm's torque applied (non-zero) after it."""
+        with obs.lock:
+            diags = [(d, v) for d, v in zip(obs.backend_diagnostics, obs.backend_values, strict=True)
+                     if d[0] >= t_kill]
+            states = [c for c in obs.states["arm"] if c[0] >= t_kill]
+        for d, v in diags:
+            if d[1] < ERROR and v.get("arm_command_publishers") == "1" and \
+                    v.get("arm_command_publishers_not_alive") == "1":
+                return any(not zero(c) for c in states if c[0] > d[0])
+        return False
+    assert wait_for(applied_with_the_dead_one_matched, 60.0), \
+        (obs.backend_diagnostics[-3:], obs.backend_values[-1:], backend.output()[-1500:], second.output()[-1500:])
+    # and the arm follows the new driver: its next reach succeeds
+    wait_future(reach.get_result_async(), 120.0)
+    res = wait_future(wait_future(obs.reach.send_goal_async(reach_goal(START_CMC, 2.0)), 30.0).get_result_async(),
+                      120.0)
+    assert res.status == 4, (res.result.message, second.output()[-1500:])
+
+
+# A driver whose control cycle raises: the exception is injected from outside (the node's module run
+# by `python -c`, its controller's step replaced once a goal runs), no test path in the driver itself.
+RAISE_IN_STEP = """
+import sys
+from {module} import {cls} as C
+step = C.step
+calls = [0]
+def failing(self, *a, **k):
+    calls[0] += self.{busy}
+    if calls[0] > 100:                  # 0.2 s into the goal at 500 Hz
+        raise RuntimeError("injected fault in the control cycle")
+    return step(self, *a, **k)
+C.step = failing
+from {node} import main
+sys.exit(main(["{script}", "--ros-args", {params}]))
+"""
+STEP_OF = {"arm": ("manus_driver.reach", "ReachController", "busy", "manus_driver.node"),
+           "hand": ("dlr_hand_driver.controller", "GraspController", "busy", "dlr_hand_driver.node")}
+
+
+@pytest.mark.parametrize("which", ["arm", "hand"])
+def test_an_exception_in_the_control_cycle_ends_with_zero_torque_one_line_and_a_failure_exit(
+        which: str, ros_context: Any, spin: Any, node_process: Any) -> None:
+    backend = start_backend(node_process, "realtime")
+    obs = Observer(ros_context)
+    spin(obs)
+    module, cls, busy, node = STEP_OF[which]
+    params = ", ".join(repr(x) for x in ["-p", "trigger:=timer", "-p", "use_sim_time:=true",
+                                         "-p", "state_timeout:=1.0", "-p", "max_saturation_time:=10.0"])
+    code = RAISE_IN_STEP.format(module=module, cls=cls, busy=busy, node=node, script=DRIVERS[which][0],
+                                params=params)
+    proc = node_process(sys.executable, "-c", code)
+    client = obs.reach if which == "arm" else obs.grasp
+    assert client.wait_for_server(timeout_sec=60.0), proc.output()[-1500:]
+    assert wait_for(lambda: obs.commands_since(which, 0.0), 60.0), proc.output()[-1500:]
+    goal = reach_goal(TARGET_CMC, 4.0) if which == "arm" else grasp_goal(*HAND_CLOSE, duration=4.0)
+    handle = wait_future(client.send_goal_async(goal), 30.0)
+    assert handle.accepted
+    exit_code = proc.proc.wait(timeout=120)
+    assert wait_for(lambda: obs.quiet_for(1.0), 60.0)
+    log = proc.output()
+    assert exit_code != 0, log[-2000:]
+    assert "Traceback" not in log and "FATAL" not in log, log[-3000:]
+    errors = [line for line in log.splitlines() if line.startswith("error:")]
+    assert errors == ["error: RuntimeError: injected fault in the control cycle"], log[-2000:]
+    last = obs.last_command(which)
+    assert zero(last), last
+    assert last is not None and last[1] == (["shoulder", "elbow"] if which == "arm" else list(JOINT_NAMES))
+    assert any(not zero(c) for c in obs.commands_since(which, 0.0)), "the goal never moved: nothing was tested"
+    assert backend.alive()
+
+
+TRACKING_REASONS = ("path tolerance", "max_saturation_time", "saturated")
+
+
+def test_noisy_encoders_abort_both_goals_by_tracking_supervision_then_new_goals_succeed(
+        ros_context: Any, spin: Any, node_process: Any) -> None:
+    """Measured positions off by 0.3 rad (std; the backend's fault injection, as a failing encoder):
+    neither joint can follow its trajectory as measured, so both goals abort with the tracking reason,
+    ERROR on /diagnostics, and the drivers hold the measured position; with the noise off, new goals
+    succeed."""
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    backend = start_backend(node_process, "lockstep")
+    arm, hand = drivers(node_process, "lockstep")          # lockstep: the drivers' default tolerances
+    obs = Observer(ros_context)
+    params = AsyncParameterClient(obs, "/sim_backend")
+    spin(obs)
+    up(obs, [backend, arm, hand])
+    assert params.wait_for_services(timeout_sec=60.0)
+    t_goals = time.monotonic()
+    reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE, duration=4.0)
+    assert wait_for(lambda: moving(obs, t_goals), 60.0)
+    t_fault = time.monotonic()
+    res = wait_future(params.set_parameters([Parameter("fault_noise_position_std", value=0.3)]), 30.0).results[0]
+    assert res.successful, res.reason
+    for h, which in ((reach, "arm"), (grasp, "hand")):
+        r = wait_future(h.get_result_async(), 120.0)
+        assert r.status == ABORTED and any(k in r.result.message for k in TRACKING_REASONS), (which, r.result.message)
+        assert_error(obs, which, t_fault, "tracking supervision")
+    # the safe state: holding (bounded, finite torques), not zero torque and not the trajectory
+    t_hold = time.monotonic()
+    assert wait_for(lambda: all(len(obs.commands_since(w, t_hold)) > 20 for w in DRIVERS), 60.0)
+    limits = {"arm": ARM.dynamics.torque_limits, "hand": None}
+    for which in DRIVERS:
+        for c in obs.commands_since(which, t_hold):
+            assert all(math.isfinite(e) for e in c[2]), c
+            if limits[which] is not None:
+                assert all(abs(e) <= lim + 1e-9 for e, lim in zip(c[2], limits[which], strict=True)), c
+    res = wait_future(params.set_parameters([Parameter("fault_noise_position_std", value=0.0)]), 30.0).results[0]
+    assert res.successful, res.reason
+    reach, grasp = send_both(obs, START_CMC, (HAND_CLOSE[0], [math.radians(10.0)] * 4))
+    for h in (reach, grasp):
+        r = wait_future(h.get_result_async(), 120.0)
+        assert r.status == 4, r.result.message
