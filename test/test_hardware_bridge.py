@@ -72,6 +72,7 @@ def test_a_hardware_trial_against_the_reference_bridge(node_process: Any, tmp_pa
                            env={**ros_environment(), "ROS_DOMAIN_ID": domain}, capture_output=True, text=True,
                            timeout=600)
     code = trial.returncode
+    assert (out / "report.json").is_file(), (code, trial.stdout[-3000:], trial.stderr[-3000:], bridge.output()[-2000:])
     report = json.loads((out / "report.json").read_text())
     assert code == 0, (report.get("failed_phase"), report.get("message"), bridge.output()[-2000:])
     assert bridge.alive()
