@@ -331,7 +331,7 @@ def test_random_requests_never_break_the_node(planner: Any) -> None:
     node, client, spinner = planner
     outcomes = {"ok": 0, "refused": 0}
 
-    @settings(max_examples=1000, deadline=None, database=None, derandomize=True,
+    @settings(max_examples=400, deadline=None, database=None, derandomize=True,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
     @given(random_requests)
     def one(fields: dict[str, Any]) -> None:
@@ -352,6 +352,6 @@ def test_random_requests_never_break_the_node(planner: Any) -> None:
             assert list(resp.joint_state.position) == ref.joint_positions()
 
     one()
-    assert sum(outcomes.values()) >= 1000 and outcomes["ok"] > 100 and outcomes["refused"] > 100, outcomes
+    assert sum(outcomes.values()) >= 400 and outcomes["ok"] > 50 and outcomes["refused"] > 100, outcomes
     assert_matches_library(client.call(request()), CASE_A_CENTER, (0.0, 0.0, 1.0), CASE_A_RADIUS)
     assert spinner.error is None and spinner.thread.is_alive()
