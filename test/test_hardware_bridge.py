@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from support.processes import ros_environment
+from support.processes import priority_prefix, ros_environment
 from support.waiting import wait_for
 
 BRIDGE = Path(__file__).parent / "support" / "reference_bridge.py"
@@ -67,7 +67,8 @@ def test_a_hardware_trial_against_the_reference_bridge(node_process: Any, tmp_pa
                       "dlr_hand_driver:\n  ros__parameters:\n    path_tolerance: 3.0\n")
     # The trial in a process of its own, as a lab runs it: in this worker's process, threads left by
     # earlier tests starved its 500 Hz drivers for 2 s now and then (a state-timeout abort, full runs only).
-    trial = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "--hardware", "--case", "A",
+    trial = subprocess.run([*priority_prefix(), str(Path(sys.executable).parent / "reach-and-grasp"), "--hardware",
+                            "--case", "A",
                             "--output", str(out), "--quiet", "--params-file", str(params)],
                            env={**ros_environment(), "ROS_DOMAIN_ID": domain}, capture_output=True, text=True,
                            timeout=600)

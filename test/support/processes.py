@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import functools
 import os
+import shutil
 import subprocess
 from pathlib import Path
 
@@ -23,6 +25,23 @@ def ros_environment() -> dict[str, str]:
     return env
 
 
+#: The niceness node processes start with when the user may raise priority (root, CAP_SYS_NICE): the
+#: way a robot PC runs its control loops. On a machine loaded beyond its cores (the suite beside CPU-bound
+#: jobs), a 500 Hz wall-clock loop at normal priority gets a fraction of a core and stalls for hundreds of
+#: milliseconds: its drivers then (rightly) abort. Only the nodes under test are raised, not pytest.
+NODE_NICENESS = -10
+
+
+@functools.cache
+def priority_prefix() -> tuple[str, ...]:
+    """``("nice", "-n", "-10")`` when this user may raise a process's priority, else ``()``."""
+    nice = shutil.which("nice")
+    if nice is None:
+        return ()
+    probe = subprocess.run([nice, "-n", str(NODE_NICENESS), "true"], capture_output=True, text=True, timeout=60)
+    return (nice, "-n", str(NODE_NICENESS)) if probe.returncode == 0 and not probe.stderr else ()
+
+
 class NodeProcess:
     """A node (or any command) running in a subprocess with the test's ROS environment."""
 
@@ -30,7 +49,7 @@ class NodeProcess:
         self.cmd = cmd
         self.log_path = log
         self._log = open(log, "wb")
-        self.proc = subprocess.Popen(cmd, env=env, stdout=self._log, stderr=subprocess.STDOUT,
+        self.proc = subprocess.Popen([*priority_prefix(), *cmd], env=env, stdout=self._log, stderr=subprocess.STDOUT,
                                      start_new_session=True, cwd=str(ROOT))
 
     def output(self) -> str:
