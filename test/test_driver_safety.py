@@ -234,12 +234,19 @@ def test_a_driver_restarted_after_sigkill_commands_before_its_dead_predecessor_t
     first = start_driver(node_process, "arm", "wall", loose)
     assert obs.reach.wait_for_server(timeout_sec=60.0), first.output()[-1500:]
     assert wait_for(lambda: obs.commands_since("arm", 0.0), 60.0)
+    # the backend has matched the first driver (it applies its torques) before the kill; the goal again
+    # if the driver refused it (no state yet on a loaded machine)
+    for _ in range(5):
+        wait_future(obs.reach.send_goal_async(reach_goal(TARGET_CMC, 4.0)), 30.0)
+        if wait_for(lambda: any(not zero(c) for c in obs.states["arm"]), 15.0):
+            break
+    assert any(not zero(c) for c in obs.states["arm"]), (backend.output()[-1500:], first.output()[-1500:])
     os.killpg(first.proc.pid, signal.SIGKILL)                        # no clean exit: the participant lingers
     first.proc.wait(timeout=30)
     t_kill = time.monotonic()
     second = start_driver(node_process, "arm", "wall", loose)
     assert wait_for(lambda: obs.commands_since("arm", t_kill), 60.0), second.output()[-1500:]
-    reach = wait_future(obs.reach.send_goal_async(reach_goal(TARGET_CMC, 4.0)), 30.0)   # torques, not zero
+    reach = wait_future(obs.reach.send_goal_async(reach_goal(START_CMC, 4.0)), 30.0)   # torques, not zero
     assert reach.accepted
 
     def applied_with_the_dead_one_matched() -> bool:
@@ -254,11 +261,13 @@ def test_a_driver_restarted_after_sigkill_commands_before_its_dead_predecessor_t
                     v.get("arm_command_publishers_not_alive") == "1":
                 return any(not zero(c) for c in states if c[0] > d[0])
         return False
-    assert wait_for(applied_with_the_dead_one_matched, 60.0), \
-        (obs.backend_diagnostics[-3:], obs.backend_values[-1:], backend.output()[-1500:], second.output()[-1500:])
+    assert wait_for(applied_with_the_dead_one_matched, 60.0), (
+        [(d[1], d[2][:80], v.get("arm_command_publishers"), v.get("arm_command_publishers_not_alive"))
+         for d, v in zip(obs.backend_diagnostics[-8:], obs.backend_values[-8:], strict=True)],
+        backend.output()[-1500:], second.output()[-800:])
     # and the arm follows the new driver: its next reach succeeds
     wait_future(reach.get_result_async(), 120.0)
-    res = wait_future(wait_future(obs.reach.send_goal_async(reach_goal(START_CMC, 2.0)), 30.0).get_result_async(),
+    res = wait_future(wait_future(obs.reach.send_goal_async(reach_goal(TARGET_CMC, 2.0)), 30.0).get_result_async(),
                       120.0)
     assert res.status == 4, (res.result.message, second.output()[-1500:])
 
