@@ -58,6 +58,9 @@ _PROBES = 32
 _RATIO = 0.6
 #: Ratio of the probes past the secant's root (they bracket the boundary, need no certificate).
 _RIGHT_RATIO = 0.25
+#: Offsets (parts of the way to the upper end) of the probes past a guess (:func:`_first_boundary`'s
+#: ``guess``; speed only): a good guess is bracketed within 1e-6 rad in one round.
+_GUESS_RIGHT = np.array([1e-9, 1e-6, 1e-3, 0.1])
 #: The largest ratio (a falling clearance much flatter than the Lipschitz bound) and the part of the
 #: secant's slope counted on (speed only).
 _MAX_RATIO = 0.95
@@ -179,6 +182,12 @@ def _subset(P: _Problems, idx: NDArray[np.intp]) -> _Problems:
     return _Problems(P.q01[idx], P.q02[idx], P.ca[idx], P.cr[idx], P.srsa[idx], P.r[idx])
 
 
+def _column(P: _Problems, idx: NDArray[np.intp]) -> _Problems:
+    """The problems ``idx`` as columns (m, 1): they broadcast against (m, k) angles, k per problem."""
+    return _Problems(P.q01[idx, None], P.q02[idx, None], P.ca[idx, None], P.cr[idx, None], P.srsa[idx, None],
+                     P.r[idx, None])
+
+
 def _w(P: _Problems, s: Array, c: Array) -> tuple[Array, Array]:
     """Projection of the unit in-plane direction ``cos phi z_H + sin phi h`` (``s, c`` = sin, cos phi)."""
     return s * P.cr, c * P.ca - s * P.srsa
@@ -222,28 +231,36 @@ def _chain(h: _Hand, P: _Problems, mcp: Array, pip: Array) -> tuple[list[tuple[A
     return pts, np.stack(c)
 
 
-def _distal_clear(h: _Hand, P: _Problems, mcp: Array, pip: Array) -> Array:
-    """``min(middle, distal)`` clearance at (mcp, pip)."""
-    sm, cm, sp, cp = np.sin(mcp), np.cos(mcp), np.sin(pip), np.cos(pip)
+def _distal_clear(h: _Hand, P: _Problems, sm: Array, cm: Array, pip: Array) -> Array:
+    """The middle and distal clearances (2, ...) at (mcp, pip), from the MCP's sine and cosine ``sm``,
+    ``cm`` (they broadcast against ``pip``)."""
+    sp, cp = np.sin(pip), np.cos(pip)
     s2, c2 = _add(sm, cm, sp, cp)
     _, c = _links(h, P, (sm, cm), (s2, c2), _add(s2, c2, sp, cp))
-    return np.minimum(c[1], c[2])
+    return np.stack(c[1:])
 
 
 def _mcp_clear(h: _Hand, P: _Problems, mcp: Array) -> Array:
-    """The proximal clearance at ``mcp``, and the others with the PIP at its lower limit."""
+    """The three clearances (3, ...) at ``mcp`` with the PIP at its lower limit."""
     sm, cm = np.sin(mcp), np.cos(mcp)
     sp, cp = math.sin(h.pip_lim[0]), math.cos(h.pip_lim[0])
     s2, c2 = _add(sm, cm, sp, cp)
     _, c = _links(h, P, (sm, cm), (s2, c2), _add(s2, c2, sp, cp))
-    return np.minimum(np.minimum(c[0], c[1]), c[2])
+    return np.stack(c)
 
 
 def _last_feasible(fn: Callable[[Array], Array], lo: Array, hi: Array, f_lo: Array, f_hi: Array, tol: float,
                    max_iter: int) -> Array:
-    """Largest x in [lo, hi] with ``fn(x) >= 0`` for ``fn(lo) >= 0 > fn(hi)``, within ``tol`` (Illinois)."""
+    """Largest x in [lo, hi] with ``fn(x) >= 0`` for ``fn(lo) >= 0 > fn(hi)``, within ``tol`` (Illinois).
+
+    ``fn(X)`` evaluates the problems at the points ``X`` (n, 3). Every step evaluates the Illinois
+    point x and x -+ 0.499 ``tol`` at once, so a good step closes the bracket below ``tol`` at once;
+    the bracket becomes the first sign change among them (``fn >= 0`` at its lower end, < 0 at its
+    upper end, as before).
+    """
     lo, hi, f_lo, f_hi = lo.copy(), hi.copy(), f_lo.copy(), f_hi.copy()
     side = np.zeros(lo.shape, np.int8)
+    e = np.array([-0.499 * tol, 0.0, 0.499 * tol])[None, :]
     for _ in range(max_iter):
         active = (hi - lo > tol) & (f_lo > 0.0)
         if not active.any():
@@ -252,24 +269,34 @@ def _last_feasible(fn: Callable[[Array], Array], lo: Array, hi: Array, f_lo: Arr
             x = lo - f_lo * (hi - lo) / (f_hi - f_lo)
         mid = 0.5 * (lo + hi)
         x = np.where(np.isfinite(x) & (x > lo) & (x < hi), x, mid)
-        fx = fn(x)
-        good = fx >= 0.0
+        X = np.minimum(np.maximum(x[:, None] + e, lo[:, None]), hi[:, None])
+        F = fn(X)
+        bad = F < 0.0
+        any_bad = bad.any(axis=1)
+        j = np.argmax(bad, axis=1)  # the first infeasible point (0 when none is)
+        rows = np.arange(lo.shape[0])
+        jl = np.where(any_bad, j - 1, 2)  # the feasible point before it (-1: lo itself)
+        new_lo = active & (jl >= 0)
+        new_hi = active & any_bad
+        xl, fl = X[rows, np.maximum(jl, 0)], F[rows, np.maximum(jl, 0)]
+        xh, fh = X[rows, j], F[rows, j]
         # Illinois: a side kept twice has its value halved, so the secant moves off it
-        f_hi = np.where(good & (side == 1), 0.5 * f_hi, f_hi)
-        f_lo = np.where(~good & (side == -1), 0.5 * f_lo, f_lo)
-        upd_lo = active & good
-        upd_hi = active & ~good
-        lo, f_lo = np.where(upd_lo, x, lo), np.where(upd_lo, fx, f_lo)
-        hi, f_hi = np.where(upd_hi, x, hi), np.where(upd_hi, fx, f_hi)
-        side = np.where(upd_lo, 1, np.where(upd_hi, -1, side)).astype(np.int8)
+        f_hi = np.where(new_lo & ~new_hi & (side == 1), 0.5 * f_hi, f_hi)
+        f_lo = np.where(new_hi & ~new_lo & (side == -1), 0.5 * f_lo, f_lo)
+        lo, f_lo = np.where(new_lo, xl, lo), np.where(new_lo, fl, f_lo)
+        hi, f_hi = np.where(new_hi, xh, hi), np.where(new_hi, fh, f_hi)
+        side = np.where(new_lo & ~new_hi, 1, np.where(new_hi & ~new_lo, -1, np.where(new_lo, 0, side))).astype(np.int8)
     return lo
 
 
-def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, hi: Array, f_lo: Array, lipschitz: float,
-                    tol: float, max_iter: int) -> Array:
+def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, hi: Array, f_lo: Array, lipschitz: Array,
+                    tol: float, max_iter: int, guess: Array | None = None) -> Array:
     """The end x of the feasible interval ``[lo, x]`` of ``fn >= 0`` (``fn(lo) >= 0``), within ``tol``.
 
-    ``fn(x, i)`` evaluates the problems of indices ``i`` at ``x``.
+    ``fn(X, i)`` evaluates the problems of indices ``i`` (m,) at the points ``X`` (m, k), k per problem:
+    K functions (K, m, k) (the links' clearances), feasible where all are >= 0; ``f_lo`` (K, n) their
+    values at ``lo`` and ``lipschitz`` (K,) their Lipschitz bounds. Below, ``fn`` is their minimum
+    and a cell is certified where every one of them is certified with its own bound.
 
     ``fn`` changes by at most ``lipschitz`` per unit of x (a bound: it is a clearance of links
     turning about a joint), so a cell ``[a, b]`` with ``fn(a), fn(b) >= 0`` and
@@ -287,19 +314,29 @@ def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, h
     feasible at both ends, counts as certified: the path from ``lo`` to the result may graze the
     object by at most ``lipschitz _BRACKET_WIDTH / 2`` (5e-8 m with this hand), far below the
     contact tolerance.
+
+    ``guess`` (NaN: none): where the boundary is expected (a neighbouring problem's). The first
+    round's probes then crowd geometrically toward it from both sides, as toward a secant's root;
+    the certificate is the same, so the result does not depend on the guess, only the rounds do.
     """
     g = _PROBES
     g_right = g // 4
     uni = np.arange(1, g + 1, dtype=float)[None, :]
     powers = np.arange(1, g - g_right + 1, dtype=float)[None, :]  # toward the root from x
     right = (_RIGHT_RATIO ** np.arange(g_right, 0, -1, dtype=float))[None, :]  # from the root toward b
+    # from a guess: closer to it on both sides (a good guess is bracketed within _BRACKET_WIDTH at once)
+    powers_guess = np.arange(1, g - _GUESS_RIGHT.size + 1, dtype=float)[None, :]
     n = lo.shape[0]
-    x, fx = lo.copy(), f_lo.copy()
+    lk = np.asarray(lipschitz, float)[:, None, None]
+    lmax = float(lk.max())
+    fxk = f_lo.copy()
+    x, fx = lo.copy(), f_lo.min(axis=0)
     b, fb = hi.copy(), np.full(n, np.nan)  # the first infeasible point known and its value (NaN: none yet)
     h = (hi - lo) / g
-    geo = np.zeros(n, bool)
+    root0 = np.full(n, np.nan) if guess is None else np.asarray(guess, float).copy()
+    geo = np.isfinite(root0) & (root0 > lo) & (root0 < hi)
     out = hi.copy()
-    b_lo, b_hi, bf_lo, bf_hi = lo.copy(), hi.copy(), f_lo.copy(), f_lo.copy()
+    b_lo, b_hi, bf_lo, bf_hi = lo.copy(), hi.copy(), fx.copy(), fx.copy()
     bracketed = np.zeros(n, bool)
     live = hi > lo
     for _ in range(max_iter):
@@ -315,17 +352,33 @@ def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, h
         if gi.any():
             j = np.flatnonzero(gi)
             xj, bj, fj = xi[j], bi[j], fxi[j]
-            slope = (fj - fb[idx[j]]) / (bj - xj)  # > 0: fj >= 0 > fb
+            fbj = fb[idx[j]]
+            # > 0: fj >= 0 > fb; no infeasible point known yet: the slope toward the guess
+            with np.errstate(invalid="ignore", divide="ignore"):
+                slope = np.where(np.isfinite(fbj), (fj - fbj) / (bj - xj), fj / (root0[idx[j]] - xj))
+            slope = np.where(np.isfinite(slope) & (slope > 0.0), slope, lmax)
             c = np.minimum(np.maximum(xj + fj / slope, xj), bj)[:, None]  # the secant's root
             # cells [c - e, c - rho e] are certified where fn falls at the secant's slope or more
-            q = _SLOPE_MARGIN * slope / lipschitz
+            q = _SLOPE_MARGIN * slope / lmax
             rho = np.minimum(np.maximum((1.0 - q) / (1.0 + q), _RATIO), _MAX_RATIO)[:, None]
-            X[j, 1:] = np.concatenate([c - (c - xj[:, None]) * rho ** powers, c + (bj[:, None] - c) * right], axis=1)
-        F = np.empty_like(X)
-        F[:, 0] = fxi
-        F[:, 1:] = fn(X[:, 1:].reshape(-1), np.repeat(idx, g)).reshape(m, g)
+            sec = np.isfinite(fbj)
+            js, jg = j[sec], j[~sec]
+            if js.size:
+                cs, xs = c[sec], xj[sec, None]
+                X[js, 1:] = np.concatenate([cs - (cs - xs) * rho[sec] ** powers, cs + (bj[sec, None] - cs) * right], axis=1)
+            if jg.size:
+                cg, xg = c[~sec], xj[~sec, None]
+                # the ratio that ends the chain half a bracket width before the guess
+                rg = (0.5 * _BRACKET_WIDTH / np.maximum(cg - xg, _BRACKET_WIDTH)) ** (1.0 / powers_guess[0, -1])
+                X[jg, 1:] = np.concatenate([cg - (cg - xg) * rg ** powers_guess,
+                                            cg + (bj[~sec, None] - cg) * _GUESS_RIGHT[None, :]], axis=1)
+        Fk = np.empty((lk.shape[0],) + X.shape)
+        Fk[:, :, 0] = fxk[:, idx]
+        Fk[:, :, 1:] = fn(X[:, 1:], idx)
+        F = Fk.min(axis=0)
         fa, fz, w = F[:, :-1], F[:, 1:], X[:, 1:] - X[:, :-1]
-        cert = (fa >= 0.0) & (fz >= 0.0) & ((fa + fz > lipschitz * w) | (w <= _BRACKET_WIDTH))
+        cert = (fa >= 0.0) & (fz >= 0.0) & (
+            (Fk[:, :, :-1] + Fk[:, :, 1:] > lk * w).all(axis=0) | (w <= _BRACKET_WIDTH))
         k = np.argmin(cert, axis=1)  # the first cell not certified (0 when all are)
         rows = np.arange(m)
         has = ~cert[rows, k]
@@ -335,7 +388,7 @@ def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, h
         live[idx[done]] = False
         adv = ~has & ~done
         ja = idx[adv]
-        x[ja], fx[ja] = X[adv, -1], F[adv, -1]
+        x[ja], fx[ja], fxk[:, ja] = X[adv, -1], F[adv, -1], Fk[:, adv, -1]
         h[ja] = np.minimum(h[ja] * g, (b[ja] - x[ja]) / g)
         geo[ja] = np.isfinite(fb[ja])
         # the first cell that is not certified: move to its start; search it (and what follows) again
@@ -343,7 +396,7 @@ def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, h
         ka = k[ia]
         xa, xb, va, vb = X[ia, ka], X[ia, ka + 1], F[ia, ka], F[ia, ka + 1]
         j = idx[ia]
-        x[j], fx[j] = xa, va
+        x[j], fx[j], fxk[:, j] = xa, va, Fk[:, ia, ka]
         neg = F[ia] < 0.0
         any_neg = neg.any(axis=1)
         first = np.argmax(neg, axis=1)
@@ -362,7 +415,7 @@ def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, h
     bi_ = np.flatnonzero(bracketed)
     if bi_.size:
         def sub(v: Array, i: NDArray[np.intp] = bi_) -> Array:
-            return fn(v, i)
+            return np.asarray(fn(v, i).min(axis=0))
 
         out[bi_] = _last_feasible(sub, b_lo[bi_], b_hi[bi_], bf_lo[bi_], bf_hi[bi_], tol, max_iter)
     return out
@@ -394,8 +447,8 @@ def _ksection(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, hi: Arr
     return best
 
 
-def _pip_star(h: _Hand, P: _Problems, mcp: Array, o: CoupledOptions, near: Array | None = None
-              ) -> tuple[Array, BoolArray]:
+def _pip_star(h: _Hand, P: _Problems, mcp: Array, o: CoupledOptions, near: Array | None = None,
+              guess: Array | None = None) -> tuple[Array, BoolArray]:
     """The best PIP for each MCP (see the module docstring) and whether one exists.
 
     ``near``: the best PIPs at a neighbouring MCP (:data:`_BACK_STEP` away). The boundary is then
@@ -407,18 +460,21 @@ def _pip_star(h: _Hand, P: _Problems, mcp: Array, o: CoupledOptions, near: Array
     lo = np.full(n, plo)
     hi = np.full(n, phi)
     pmax = lo.copy()
-    L = h.a[1] + 2.0 * h.a[2]
+    # per radian of the PIP the middle link's points move by at most a2, the distal link's by a2 + 2 a3
+    L = np.array([h.a[1], h.a[1] + 2.0 * h.a[2]])
+    sm, cm = np.sin(mcp), np.cos(mcp)
     if near is None:
-        c_lo = _distal_clear(h, P, mcp, lo)
+        ck_lo = _distal_clear(h, P, sm, cm, lo)
+        c_lo = ck_lo.min(axis=0)
         ok = c_lo >= 0.0
         full = ok
     else:
         X = np.empty((n, _NEAR_PROBES.size + 1))
         X[:, 0] = plo
         X[:, 1:] = np.minimum(np.maximum(near[:, None] + _NEAR_PROBES[None, :], plo), phi)
-        rows = np.repeat(np.arange(n), X.shape[1])
-        F = _distal_clear(h, _subset(P, rows), mcp[rows], X.reshape(-1)).reshape(X.shape)
-        c_lo = F[:, 0]
+        Fk = _distal_clear(h, _column(P, np.arange(n)), sm[:, None], cm[:, None], X)
+        F = Fk.min(axis=0)
+        ck_lo, c_lo = Fk[:, :, 0], F[:, 0]
         ok = c_lo >= 0.0
         neg = F[:, 1:] < 0.0
         change = ~neg[:, :-1] & neg[:, 1:]
@@ -428,19 +484,20 @@ def _pip_star(h: _Hand, P: _Problems, mcp: Array, o: CoupledOptions, near: Array
         jb = np.flatnonzero(has)
         if jb.size:
             k = np.argmax(change[jb], axis=1) + 1
-            Q = _subset(P, jb)
-            m_ = mcp[jb]
-            pmax[jb] = _last_feasible(lambda x: _distal_clear(h, Q, m_, x), X[jb, k], X[jb, k + 1], F[jb, k],
+            Q = _column(P, jb)
+            sj, cj = sm[jb, None], cm[jb, None]
+            pmax[jb] = _last_feasible(lambda x: _distal_clear(h, Q, sj, cj, x).min(axis=0), X[jb, k], X[jb, k + 1], F[jb, k],
                                       F[jb, k + 1], o.xtol_angle, o.max_iter)
         full = ok & ~has & ~to_hi
     need = np.flatnonzero(full)
     if need.size:
         Q = _subset(P, need)
-        m_ = mcp[need]
+        sm_, cm_ = sm[need], cm[need]
         def clear_p(x: Array, i: NDArray[np.intp]) -> Array:
-            return _distal_clear(h, _subset(Q, i), m_[i], x)
+            return _distal_clear(h, _column(Q, i), sm_[i, None], cm_[i, None], x)
 
-        pmax[need] = _first_boundary(clear_p, lo[need], hi[need], c_lo[need], L, o.xtol_angle, o.max_iter)
+        pmax[need] = _first_boundary(clear_p, lo[need], hi[need], ck_lo[:, need], L, o.xtol_angle, o.max_iter,
+                                     None if guess is None else guess[need])
     # D_DIP falls toward the bound? Else its (unimodal) minimum lies inside: k-section search.
     back = pmax - _BACK_STEP * (phi - plo)
     d2 = _dip_distance(h, _subset(P, np.concatenate([np.arange(n), np.arange(n)])), np.concatenate([mcp, mcp]),
@@ -472,46 +529,80 @@ def _cost(h: _Hand, P: _Problems, mcp: Array, o: CoupledOptions) -> Array:
     return np.where(ok, v, np.inf)
 
 
-def _mcp_bound(h: _Hand, P: _Problems, o: CoupledOptions) -> tuple[Array, BoolArray]:
+def _proximal_contact(h: _Hand, P: _Problems, lo: Array, hi: Array) -> Array:
+    """The first MCP in (lo, hi) at which the proximal link's segment touches the object along its
+    length (NaN: none), in closed form: a guess for :func:`_mcp_bound` (its certificate decides).
+
+    The link's line passes through the MCP, so its distance from the axis is ``|A c + B s| / |w|``
+    (``c, s`` = cos, sin of the MCP, ``w`` the projected direction): ``= r + t1`` is a quadratic
+    in ``tan(mcp)``. A root counts where the foot of the perpendicular lies on the segment.
+    """
+    R2 = (P.r + h.t[1]) ** 2
+    A = P.q01 * P.ca
+    B = -P.q01 * P.srsa - P.q02 * P.cr
+    qa = B * B - R2 * (P.cr * P.cr + P.srsa * P.srsa)
+    qb = 2.0 * (A * B + R2 * P.ca * P.srsa)
+    qc = A * A - R2 * P.ca * P.ca
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sq = np.sqrt(qb * qb - 4.0 * qa * qc)
+        best = np.full(lo.shape, np.nan)
+        for sign in (-1.0, 1.0):
+            th = np.arctan((-qb + sign * sq) / (2.0 * qa))
+            sn, cs = np.sin(th), np.cos(th)
+            wx, wy = sn * P.cr, cs * P.ca - sn * P.srsa
+            foot = -(P.q01 * wx + P.q02 * wy) / (h.a[0] * (wx * wx + wy * wy))
+            good = (th > lo) & (th < hi) & (foot >= 0.0) & (foot <= 1.0)
+            best = np.where(good, np.fmin(best, th), best)
+    return best
+
+
+def _mcp_bound(h: _Hand, P: _Problems, o: CoupledOptions, guess: Array | None = None) -> tuple[Array, BoolArray]:
     """The MCP at the end of its first feasible interval (the PIP at its lower limit), and whether
     the lower-limit posture is feasible at all."""
     n = P.q01.shape[0]
     mlo, mhi = h.mcp_lim
     lo = np.full(n, mlo)
     hi = np.full(n, mhi)
-    c_lo = _mcp_clear(h, P, lo)
-    ok = c_lo >= 0.0
+    ck_lo = _mcp_clear(h, P, lo)
+    ok = ck_lo.min(axis=0) >= 0.0
     mmax = lo.copy()
     need = np.nonzero(ok)[0]
     if need.size:
         Q = _subset(P, need)
         def clear_m(x: Array, i: NDArray[np.intp]) -> Array:
-            return _mcp_clear(h, _subset(Q, i), x)
+            return _mcp_clear(h, _column(Q, i), x)
 
-        mmax[need] = _first_boundary(clear_m, lo[need], hi[need], c_lo[need], sum(h.a), o.xtol_angle, o.max_iter)
+        g0 = _proximal_contact(h, Q, lo[need], hi[need])  # exact where the proximal link limits
+        if guess is not None:
+            g0 = np.fmin(g0, guess[need])
+        # per radian of the MCP link k's points move by at most a1 + ... + ak
+        mmax[need] = _first_boundary(clear_m, lo[need], hi[need], ck_lo[:, need], np.cumsum(h.a), o.xtol_angle,
+                                     o.max_iter, g0)
     return mmax, ok
 
 
 def solve_fingers(hand: HandModel, d: Array, alpha: Array, r: Array, o: CoupledOptions,
                   skip_inner: BoolArray | None = None,
-                  mcp_bound: tuple[Array, BoolArray] | None = None) -> FingerSolution:
+                  mcp_bound: tuple[Array, BoolArray] | None = None,
+                  guess: tuple[Array, Array] | None = None) -> FingerSolution:
     """Each long finger's coupled posture at placements ``(d, alpha, r)`` (1-D arrays of m).
 
     Returns arrays of ``4 m`` problems, finger-major (index first). ``skip_inner`` (4 m): problems
     whose MCP is left on its bound even where the cost still falls inside it (their value is then
     an upper bound, used by :func:`coupled_objective` for placements that cannot be optimal).
-    ``mcp_bound``: :func:`_mcp_bound` of these problems, when already known.
+    ``mcp_bound``: :func:`_mcp_bound` of these problems, when already known. ``guess``: (MCP, PIP)
+    per problem of a neighbouring placement (NaN: none), where the boundary searches start (speed only).
     """
     h = _hand(hand)
     P = _problems(h, np.asarray(d, float), np.asarray(alpha, float), np.asarray(r, float))
     n = P.q01.shape[0]
     mlo, mhi = h.mcp_lim
     lo = np.full(n, mlo)
-    mmax, ok = mcp_bound if mcp_bound is not None else _mcp_bound(h, P, o)
+    mmax, ok = mcp_bound if mcp_bound is not None else _mcp_bound(h, P, o, None if guess is None else guess[0])
     # The cost still falls when the MCP moves back from its bound: k-section search below it.
     # The best PIPs at the bound and just behind it come from one call (2 n problems).
     back = mmax - _BACK_STEP * (mhi - mlo)
-    pip_at, ok_at = _pip_star(h, P, mmax, o)
+    pip_at, ok_at = _pip_star(h, P, mmax, o, guess=None if guess is None else guess[1])
     pip_bk, ok_bk = _pip_star(h, P, back, o, near=pip_at)
     P2 = _subset(P, np.concatenate([np.arange(n), np.arange(n)]))
     m2, pip2, ok2 = np.concatenate([mmax, back]), np.concatenate([pip_at, pip_bk]), np.concatenate([ok_at, ok_bk])
@@ -551,7 +642,8 @@ def lower_bound(hand: HandModel, fingers: tuple[str, ...], d: Array, alpha: Arra
 
 
 def coupled_objective(hand: HandModel, fingers: tuple[str, ...], d: Array, alpha: Array, r: Array,
-                      o: CoupledOptions, cutoff: float = math.inf) -> tuple[Array, FingerSolution]:
+                      o: CoupledOptions, cutoff: float = math.inf, guess: tuple[Array, Array] | None = None
+                      ) -> tuple[Array, FingerSolution]:
     """f at placements ``(d, alpha, r)`` (1-D arrays): ``inf`` where a finger has no feasible posture.
 
     All four long fingers are posed (every finger must clear the object); ``fingers`` enter the sum.
@@ -564,7 +656,7 @@ def coupled_objective(hand: HandModel, fingers: tuple[str, ...], d: Array, alpha
     skip = None
     if math.isfinite(cutoff):
         skip = np.tile(lower_bound(hand, fingers, d, a, rr) >= cutoff, 4)
-    sol = solve_fingers(hand, d, a, rr, o, skip)
+    sol = solve_fingers(hand, d, a, rr, o, skip, guess=guess)
     m = d.shape[0]
     w = np.array([1.0 if f in fingers else 0.0 for f in LONG_FINGERS])
     per = (sol.D[0] + sol.D[1] + sol.D[2] - 3.0 * np.tile(rr, 4)).reshape(4, m)
@@ -591,6 +683,31 @@ def placement(sol: FingerSolution, i: int, m: int) -> FingerSolution | None:
     if sol.skipped[j].any():
         return None
     return FingerSolution(sol.mcp[j], sol.pip[j], sol.D[:, j], sol.clear[:, j], sol.ok[j], sol.skipped[j])
+
+
+class _Seen:
+    """The boundary postures found so far along d (alpha fixed): guesses for new placements (speed only)."""
+
+    def __init__(self) -> None:
+        self.d: list[Array] = []
+        self.q: list[Array] = []  # (2, 4, m): MCP, PIP per finger
+
+    def add(self, d: Array, mcp: Array, pip: Array) -> None:
+        self.d.append(np.asarray(d, float))
+        self.q.append(np.stack([mcp.reshape(4, -1), pip.reshape(4, -1)]))
+
+    def guess(self, d: Array) -> tuple[Array, Array]:
+        """(MCP, PIP) at placements ``d``, finger-major, interpolated linearly in d (NaN: nothing known)."""
+        D, Q = np.concatenate(self.d), np.concatenate(self.q, axis=2)
+        order = np.argsort(D, kind="stable")
+        D, Q = D[order], Q[:, :, order]
+        out = np.full((2, 4, d.shape[0]), np.nan)
+        for j in range(2):
+            for k in range(4):
+                ok = np.isfinite(Q[j, k])
+                if ok.sum() >= 2:
+                    out[j, k] = np.interp(d, D[ok], Q[j, k, ok])
+        return out[0].reshape(-1), out[1].reshape(-1)
 
 
 def _local_minima(F: Array, k: int) -> list[int]:
@@ -660,6 +777,11 @@ def minimize_coupled(hand: HandModel, fingers: tuple[str, ...], r: float, alpha:
         return placement(sol0, int(hit[0]), keep.size) if hit.size else None
     evals = D.size
     F = F.reshape(D.shape)
+    seen = _Seen()
+    if n_a == 1:
+        pip0 = np.full(4 * m, np.nan)
+        pip0[kp] = sol0.pip
+        seen.add(dg, np.where(okm, mm, np.nan), pip0)
     starts: list[tuple[int, int]] = []
     if n_a == 1:
         starts = [(i, 0) for i in _local_minima(F[:, 0], n_starts)]
@@ -697,7 +819,10 @@ def minimize_coupled(hand: HandModel, fingers: tuple[str, ...], r: float, alpha:
             pts_d.append(dd.reshape(-1))
             pts_a.append(aa.reshape(-1))
         Dz, Az = np.concatenate(pts_d), np.concatenate(pts_a)
-        Fz, solz = coupled_objective(hand, fingers, Dz, Az, np.full(Dz.size, r), o, cutoff)
+        guess = seen.guess(Dz) if n_a == 1 else None
+        Fz, solz = coupled_objective(hand, fingers, Dz, Az, np.full(Dz.size, r), o, cutoff, guess)
+        if n_a == 1:
+            seen.add(Dz, solz.mcp, solz.pip)
         evals += Dz.size
         per = Dz.size // len(cur)
         nxt = []
