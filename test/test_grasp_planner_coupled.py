@@ -206,3 +206,49 @@ def test_markers_show_contacts_and_normals() -> None:
         radial = rel - (rel @ plan.axis_world) * plan.axis_world
         assert np.linalg.norm(radial) == pytest.approx(plan.radius, abs=1e-12)
         assert np.allclose(radial / plan.radius, c.normal)
+
+
+def _mcp_problems(r: float, alpha: float):  # type: ignore[no-untyped-def]
+    from grasp_planner import coupled
+
+    h = coupled._hand(HAND)
+    d = np.linspace(0.05, 0.17, 61)
+    P = coupled._problems(h, d, np.full(d.size, alpha), np.full(d.size, r))
+    n = P.q01.size
+    return coupled, h, P, np.full(n, h.mcp_lim[0]), np.full(n, h.mcp_lim[1])
+
+
+@pytest.mark.parametrize("r, alpha", [(0.0224, 0.0), (0.0158, 0.0), (0.035, math.radians(15.0)),
+                                      (0.013, math.radians(-20.0))])
+def test_proximal_contact_closed_form_equals_the_certified_search(r: float, alpha: float) -> None:
+    # Where the proximal link limits the MCP, the closed form (a quadratic in tan MCP) is the search's
+    # boundary; elsewhere the search ends earlier (another link) or the closed form has no root.
+    coupled, h, P, lo, hi = _mcp_problems(r, alpha)
+    closed = coupled._proximal_contact(h, P, lo, hi)
+    cert = coupled._first_boundary(lambda x, i: coupled._mcp_clear(h, coupled._column(P, i), x), lo, hi,
+                                   coupled._mcp_clear(h, P, lo), np.cumsum(h.a), 1e-12, 100)
+    c = coupled._mcp_clear(h, P, cert)
+    wx, wy = coupled._w(P, np.sin(cert), np.cos(cert))
+    foot = -(P.q01 * wx + P.q02 * wy) / (h.a[0] * (wx * wx + wy * wy))  # 0..1: along the link, not its end
+    proximal_limits = (np.abs(c[0]) < 1e-9) & (c[1:].min(axis=0) > 1e-6) & (cert < hi) & (foot > 1e-6) & (
+        foot < 1.0 - 1e-6)
+    assert proximal_limits.sum() >= 10
+    assert np.all(np.isfinite(closed[proximal_limits]))
+    assert np.max(np.abs(closed[proximal_limits] - cert[proximal_limits])) < 1e-9
+    # never a root before the first boundary: the proximal link clears the object up to it
+    fin = np.isfinite(closed)
+    assert np.all(closed[fin] >= cert[fin] - 1e-9)
+
+
+def test_the_guess_does_not_change_the_boundary() -> None:
+    # The certificate decides: a wrong guess (too early, too late, off the range) costs rounds only.
+    coupled, h, P, lo, hi = _mcp_problems(0.0224, 0.1)
+    def fn(x, i):  # type: ignore[no-untyped-def]
+        return coupled._mcp_clear(h, coupled._column(P, i), x)
+
+    f_lo = coupled._mcp_clear(h, P, lo)
+    ref = coupled._first_boundary(fn, lo, hi, f_lo, np.cumsum(h.a), 1e-12, 100)
+    rng = np.random.default_rng(3)
+    for guess in (ref - 0.2, ref + 0.3, ref + rng.normal(0.0, 1e-5, ref.size), np.full(ref.size, -1.0)):
+        got = coupled._first_boundary(fn, lo, hi, f_lo, np.cumsum(h.a), 1e-12, 100, guess)
+        assert np.max(np.abs(got - ref)) < 1e-11

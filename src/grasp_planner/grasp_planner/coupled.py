@@ -20,11 +20,14 @@ How the optimum is found (design note, "The coupled formulation"):
   value at which the proximal link clears the object (and the middle and distal links clear it
   with the PIP at its lower limit), and the PIP at the largest value at which the middle and
   distal links clear it, both capped by their limits. Each boundary is the end of the *first*
-  feasible interval from the lower limit: probes whose cells a Lipschitz bound of the clearance
-  certifies feasible (:func:`_first_boundary`; a split feasible set is never jumped over), then a
-  bracketing Illinois root search to ``coupled_xtol_angle``. The boundary point is checked: where
-  the objective still falls when the joint is moved back from it (a stationary point inside), the
-  joint is found by a k-section search instead, so interior optima are found too.
+  feasible interval from the lower limit: probes whose cells a Lipschitz bound of each link's
+  clearance certifies feasible (:func:`_first_boundary`; a split feasible set is never jumped over),
+  then a bracketing Illinois root search to ``coupled_xtol_angle``. The probes start crowded around a
+  guess where one is known (the proximal link's contact in closed form, :func:`_proximal_contact`;
+  neighbouring placements' postures in the zoom): fewer rounds, the same certificate and result.
+  The boundary point is checked: where the objective still falls when the joint is moved back from
+  it (a stationary point inside), the joint is found by a k-section search instead, so interior
+  optima are found too.
 - Over d the objective is flat near its optimum (for case A it rises a few micrometres within
   +-0.5 mm) and may have a second local minimum tens of mm away: the d grid of the paper
   formulation is searched globally, the best ``n_starts`` grid minima are refined by zooming
