@@ -80,6 +80,48 @@ def physics_rates(sim_seconds: float, engine: str = "builtin") -> dict[str, floa
     return out
 
 
+# -- 1b. what the node's lockstep cycle asks of the engine ------------------------------------------
+def engine_cycle_us(engine: str, scenario: str, cycles: int) -> float:
+    """CPU microseconds per 500 Hz lockstep cycle of the engine-dependent work of the backend node:
+    two physics steps with PD torques (as the two responders give), the arm's and the hand's states
+    as the node reads them (``arm_snapshot``, ``hand_arrays`` + ``tolist``), and the contacts and
+    the object's pose at the node's contact and marker rates (every 10th / 50th cycle). No ROS."""
+    from grasp_common.arm_model import load_arm
+    from grasp_common.hand_model import load_hand
+    from sim_backend.engine import build_engine
+    from sim_backend.simulator import default_parameters
+
+    p = {**default_parameters(), "engine": engine}
+    hand = load_hand()
+    if scenario == "contact":
+        o_h = np.array([0.0224 + hand.t[0], hand.y_ref, 0.1087])
+        p["object.position"] = [float(v) for v in load_arm().start_cmc + hand.R_WH @ o_h]
+    sim = build_engine(p)
+    q_arm = np.array(sim.arm_snapshot().position)
+    target = np.array(sim.hand_arrays()[0])
+    if scenario == "contact":   # the responder's closing target of lockstep_rtf's contact scenario
+        for f in range(1, 5):
+            target[4 * f + 1:4 * f + 4] = (math.radians(80.0), math.radians(60.0), math.radians(60.0))
+
+    def cycle(k: int) -> None:
+        a = sim.arm_snapshot()
+        pos, vel, eff = sim.hand_arrays()
+        pos.tolist(), vel.tolist(), eff.tolist()
+        arm_tau = 20.0 * (q_arm - np.asarray(a.position)) - 2.0 * np.asarray(a.velocity)
+        sim.step(2, arm_tau, 2.0 * (target - pos) - 0.05 * vel)
+        if k % 10 == 0:
+            sim.world_contacts()
+        if k % 50 == 0:
+            sim.object_world_pose()
+
+    for k in range(300 if scenario == "contact" else 50):   # warm up (contact: the fingers close first)
+        cycle(k)
+    t0 = time.process_time()
+    for k in range(cycles):
+        cycle(k)
+    return (time.process_time() - t0) / cycles * 1e6
+
+
 # -- realtime pacing (moved here from the tests: a wall-clock figure) -----------------------------
 def realtime_tracking(domain: int, wall_seconds: float) -> tuple[float, str]:
     """``clock_mode: realtime`` in one process: sim time advanced per wall second over ``wall_seconds``."""
@@ -187,6 +229,31 @@ def lockstep_rtf(domain: int, executor: str, scenario: str, sim_seconds: float,
         rclpy.try_shutdown(context=ctx)
 
 
+def _order(k: int) -> tuple[str, ...]:
+    """The engines' order in round ``k``: ABBA, so that neither engine always runs after the other
+    (later runs in one process are not always as fast as the first)."""
+    return ENGINES if k % 2 == 0 else ENGINES[::-1]
+
+
+def _cpu(note: str) -> float:
+    """The CPU s per sim s of a :func:`lockstep_rtf` note."""
+    return float(note.split("CPU ", 1)[1].split(" ", 1)[0])
+
+
+def _ratio_note(b_rtf: list[float], m_rtf: list[float], b_cpu: list[float], m_cpu: list[float], target: bool) -> str:
+    """MuJoCo against builtin: the median and the range of the round-by-round real-time factor ratios,
+    the CPU ratio (builtin's CPU / MuJoCo's per sim s), and with ``target`` the verdict: met only if
+    every round's ratio is >= 1 (a median within the rounds' spread is not shown)."""
+    ratios = sorted(m / b for b, m in zip(b_rtf, m_rtf, strict=False))
+    cpu = sorted(b / m for b, m in zip(b_cpu, m_cpu, strict=False))
+    med = ratios[len(ratios) // 2]
+    text = f"{med:.2f}x builtin's (rounds {ratios[0]:.2f}-{ratios[-1]:.2f}; CPU {cpu[len(cpu) // 2]:.2f}x)"
+    if target:
+        verdict = "met" if ratios[0] >= 1.0 else ("not shown: within the spread" if med >= 1.0 else "NOT met")
+        text += f" (target >= 1: {verdict})"
+    return text
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark and print a markdown table; return 0."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -210,6 +277,21 @@ def main(argv: list[str] | None = None) -> int:
             (f"{engine}: physics steps/s, {phys['contacts']:.0f} links in contact (case A grasp)",
              f"{phys['contact']:,.0f}", f"= real-time factor {phys['contact'] / 1000:.1f} at 1 kHz"),
         ]
+    cycles = 500 if args.quick else 2000
+    for scenario, label in (("idle", "fingers free"), ("contact", "fingers closing on the object")):
+        us: dict[str, list[float]] = {e: [] for e in ENGINES}
+        for k in range(max(args.repeat, 5)):
+            for engine in _order(k):
+                us[engine].append(engine_cycle_us(engine, scenario, cycles))
+        med = {e: sorted(v)[len(v) // 2] for e, v in us.items()}
+        for engine in ENGINES:
+            note = "step x2 + states (+ contacts, pose at their rates), CPU, no ROS"
+            if engine == "mujoco":
+                cheaper = sorted(b / m for b, m in zip(us["builtin"], us["mujoco"], strict=True))
+                note += (f"; {med['builtin'] / med['mujoco']:.2f}x cheaper than builtin's "
+                         f"(rounds {cheaper[0]:.2f}-{cheaper[-1]:.2f})")
+            rows.append((f"{engine}: engine work per 500 Hz lockstep cycle (us), {label}", f"{med[engine]:.1f}",
+                         f"median of {len(us[engine])}; {note}"))
     ratio, note = realtime_tracking(domain, 2.0)
     rows.append(("realtime mode: sim s per wall s over 2 s (builtin, SingleThreadedExecutor)", f"{ratio:.4f}",
                  f"target 1 +- 0.01; {note}"))
@@ -229,8 +311,8 @@ def main(argv: list[str] | None = None) -> int:
         # load of a shared machine drifts by more than the engines differ); the row gives the median
         results: dict[str, list[tuple[float, str]]] = {e: [] for e in ENGINES}
         failed: dict[str, str] = {}
-        for _ in range(args.repeat):
-            for engine in ENGINES:
+        for k in range(args.repeat):
+            for engine in _order(k):
                 try:
                     results[engine].append(lockstep_rtf(domain, executor, scenario, seconds, engine))
                 except Exception as exc:  # report, do not hide: one failing row must not lose the others
@@ -245,9 +327,10 @@ def main(argv: list[str] | None = None) -> int:
             measured[(engine, executor, scenario)] = rtf
             target = "target >= 4" if scenario == "idle" else ""
             if engine == "mujoco" and ("builtin", executor, scenario) in measured:
-                ratio = rtf / measured[("builtin", executor, scenario)]
-                target = (target + "; " if target else "") + f"{ratio:.2f}x builtin's" + (
-                    " (target >= 1)" if scenario == "idle" else "")
+                target = (target + "; " if target else "") + _ratio_note(
+                    [r for r, _ in results["builtin"]], [r for r, _ in results["mujoco"]],
+                    [_cpu(n) for _, n in results["builtin"]], [_cpu(n) for _, n in results["mujoco"]],
+                    scenario == "idle")
             runs_note = f"median of {', '.join(f'{r:.2f}' for r, _ in results[engine])}" if args.repeat > 1 else ""
             rows.append((name, f"{rtf:.2f}", "; ".join(x for x in (target, note, runs_note) if x)))
 

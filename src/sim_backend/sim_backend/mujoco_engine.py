@@ -339,6 +339,10 @@ class MujocoEngine:
         self.hand_joint_names: tuple[str, ...] = JOINT_NAMES
         self._thumb = np.array([float(hand.thumb_posture[k]) for k in JOINTS])
         self._limit20 = np.tile(np.asarray(hand_dynamics.torque_limit, dtype=float), len(JOINT_NAMES) // 4)
+        self._neg_limit20 = -self._limit20
+        self._arm_limits = hand_dynamics.arm_limits
+        self._thumb20 = np.concatenate([self._thumb, np.zeros(len(JOINT_NAMES) - len(JOINTS))])
+        self._eff20: FloatArray | None = None
         self.arm_tau: tuple[float, float] = (0.0, 0.0)
         self.hand_tau20 = np.zeros(len(JOINT_NAMES))
         self.steps = 0
@@ -395,11 +399,11 @@ class MujocoEngine:
         # which geoms are the hand's (the no-slip switch looks only at the current contacts' geoms).
         self._arm_qi = np.asarray(self._arm_q, dtype=np.intp)
         self._arm_vi = np.asarray(self._arm_v, dtype=np.intp)
-        self._hand_qi = np.asarray(self._hand_q, dtype=np.intp)
-        self._hand_vi = np.asarray(self._hand_v, dtype=np.intp)
+        self._hand_qi = np.asarray(self._hand_q, dtype=np.intp).reshape(-1)
+        self._hand_vi = np.asarray(self._hand_v, dtype=np.intp).reshape(-1)
         d = self.data
         self._ctrl, self._qpos, self._qvel, self._qacc = d.ctrl, d.qpos, d.qvel, d.qacc
-        self._hand_geom = (np.asarray(m.geom_contype) & _HAND_GROUP) != 0
+        self._hand_geoms = frozenset(np.flatnonzero(np.asarray(m.geom_contype) & _HAND_GROUP).tolist())
         self._noslip_on = int(m.opt.noslip_iterations)
 
     def _joint_names(self) -> list[str]:
@@ -500,30 +504,32 @@ class MujocoEngine:
         """Advance ``n`` physics steps with the given torques held (None: keep the previous ones)."""
         if self._failure is not None:
             return
+        ctrl = self._ctrl
         if arm_tau is not None:
-            lim1, lim2 = self._dyn.arm_limits
+            lim1, lim2 = self._arm_limits
             t = cast("tuple[float, float]", arm_tau)   # (2,): a tuple or an array
             t1, t2 = float(t[0]), float(t[1])
             self.arm_tau = (min(max(t1, -lim1), lim1), min(max(t2, -lim2), lim2))
         if hand_tau20 is not None:
-            tau = np.asarray(hand_tau20, dtype=float).reshape(-1)
-            self.hand_tau20 = np.minimum(np.maximum(tau, -self._limit20), self._limit20)
-        m, d = self.model, self.data
-        ctrl = self._ctrl
+            tau = np.maximum(np.asarray(hand_tau20, dtype=float).reshape(-1), self._neg_limit20)
+            np.minimum(tau, self._limit20, out=tau)
+            self.hand_tau20 = tau
+            self._eff20 = None
         ctrl[0], ctrl[1] = self.arm_tau
         ctrl[2:] = self.hand_tau20[4:]
         if n <= 0:
             return
+        d = self.data
         qpos, qvel = self._qpos.copy(), self._qvel.copy()
         t_end = d.time + (n - 0.5) * self.dt
-        mujoco.mj_step(m, d, nstep=n)
+        mujoco.mj_step(self.model, d, nstep=n)
         self.steps += n
         # An unstable model (NaN, Inf or huge values) is reset by MuJoCo, time included: keep the last
         # good state instead, frozen. (A non-finite entry makes the dot product non-finite.)
         qacc = self._qacc
-        if d.time < t_end or not math.isfinite(float(qacc @ qacc)):
+        if d.time < t_end or not math.isfinite(qacc @ qacc):
             self._qpos[:], self._qvel[:] = qpos, qvel
-            mujoco.mj_forward(m, d)
+            mujoco.mj_forward(self.model, d)
             self._fail(d)
         else:
             self._update_noslip()
@@ -532,7 +538,7 @@ class MujocoEngine:
         """No-slip iterations only while the hand touches the object (they keep a held object from
         creeping; an object alone on the table does not need them, and they cost half the step)."""
         d = self.data
-        held = d.ncon > 0 and bool(self._hand_geom[d.contact.geom].any())
+        held = d.ncon > 0 and not self._hand_geoms.isdisjoint(d.contact.geom.ravel().tolist())
         want = self.settings.noslip_iterations if held else 0
         if want != self._noslip_on:
             self.model.opt.noslip_iterations = want
@@ -547,6 +553,7 @@ class MujocoEngine:
                          f"({detail}); simulation stopped with zero torque")
         self.arm_tau = (0.0, 0.0)
         self.hand_tau20 = np.zeros(len(JOINT_NAMES))
+        self._eff20 = None
 
     def arm_snapshot(self) -> JointSnapshot:
         """The arm's state now: positions, velocities, applied (saturated) torques."""
@@ -556,15 +563,17 @@ class MujocoEngine:
 
     def hand_arrays(self) -> tuple[FloatArray, FloatArray, FloatArray]:
         """The hand's 20 positions, velocities and efforts (JOINT_NAMES order), as the builtin engine reports them."""
-        pos = np.empty((len(JOINT_NAMES) // 4, 4))
-        vel = np.zeros_like(pos)
-        pos[0] = self._thumb
-        self._qpos.take(self._hand_qi, out=pos[1:])
-        self._qvel.take(self._hand_vi, out=vel[1:])
-        eff = self.hand_tau20.reshape(-1, 4).copy()
-        eff[1:, 2] += eff[1:, 3]
-        eff[1:, 3] = eff[1:, 2]
-        return pos.reshape(-1), vel.reshape(-1), eff.reshape(-1)
+        pos = self._thumb20.copy()
+        vel = np.zeros(len(JOINT_NAMES))
+        self._qpos.take(self._hand_qi, out=pos[4:])
+        self._qvel.take(self._hand_vi, out=vel[4:])
+        eff = self._eff20
+        if eff is None:   # the applied torques change only with the commands: computed once per command
+            e = self.hand_tau20.reshape(-1, 4).copy()
+            e[1:, 2] += e[1:, 3]
+            e[1:, 3] = e[1:, 2]
+            eff = self._eff20 = e.reshape(-1)
+        return pos, vel, eff.copy()
 
     def hand_snapshot(self) -> JointSnapshot:
         """The hand's state now as plain tuples (see :meth:`hand_arrays`)."""
@@ -631,6 +640,7 @@ class MujocoEngine:
             raise ValueError("mujoco: the snapshot belongs to another model (the scene changed since)")
         mujoco.mj_setState(self.model, self.data, values, mujoco.mjtState.mjSTATE_INTEGRATION)
         self.hand_tau20, self._force = tau20.copy(), force.copy()
+        self._eff20 = None
         mujoco.mj_forward(self.model, self.data)
         self._update_noslip()
 

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import json
 import math
+from array import array
 from collections.abc import Callable
 from typing import Any
 
@@ -263,9 +264,10 @@ class SimBackendNode(Node):
             return None
         msg = self._msgs[stream]
         msg.header.stamp = ns_to_stamp(snap.stamp_ns)
-        msg.position = snap.position
-        msg.velocity = snap.velocity
-        msg.effort = snap.effort
+        # array('d'): the message's setters take it as is (a list is checked value by value, every cycle)
+        msg.position = array("d", snap.position)
+        msg.velocity = array("d", snap.velocity)
+        msg.effort = array("d", snap.effort)
         return msg
 
     def _publish_states(self, streams: tuple[str, ...]) -> dict[str, int | None]:
