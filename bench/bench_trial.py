@@ -53,9 +53,11 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     results: dict[str, list[tuple[dict, float]]] = {label: [] for label, _ in configs}
     with tempfile.TemporaryDirectory() as tmp:
-        # Round robin over the configurations: a load that drifts during the run touches every row alike.
+        # Round robin over the configurations, the order reversed every other round: a load that drifts
+        # during the run touches every row alike, and no configuration always runs right after another.
         for k in range(repeat):
-            for i, (label, extra) in enumerate(configs):
+            order = list(enumerate(configs))
+            for i, (label, extra) in (order if k % 2 == 0 else order[::-1]):
                 results[label].append(_run(extra, Path(tmp) / f"{i}-{k}"))
         for label, _ in configs:
             runs = [r["run"] for r, _ in results[label]]
@@ -73,13 +75,19 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| {label} | {msim:.2f} | {mwall:.2f} | {best:.2f} | {rtf:.2f} | {tsim:.2f} | {twall:.2f} | {total:.1f} |")
     base = rows[0][2]
     mujoco, hold = rows[1][2] / base, rows[2][6] - rows[1][6]
+    labels = [label for label, _ in configs]
+    # round by round (the two runs of a round are next to each other in time): mujoco / builtin motion
+    rounds = sorted(m[0]["run"]["motion_wall_s"] / b[0]["run"]["motion_wall_s"]
+                    for b, m in zip(results[labels[0]], results[labels[1]], strict=True))
+    verdict = ("met" if rounds[-1] <= 1.10 else "not shown: within the rounds' spread" if mujoco <= 1.10
+               else "NOT met")
     print(f"\nTarget: a 4.2 s trial in < 1.5 s wall in-process: {'met' if base < 1.5 else 'NOT met'} "
           f"(motion {base:.2f} s median with the EventsExecutor, {rows[0][4]:.2f}x real time). "
           + (f"Ratios in this run: SingleThreadedExecutor {rows[3][2] / base:.2f}x, one process per node "
              f"{rows[4][2] / base:.2f}x the EventsExecutor's motion wall time. " if len(rows) > 3 else "")
           + "Whole command = start-up, trial, shutdown and report.\n"
-          f"Engines: the motion on mujoco takes {mujoco:.2f}x the builtin engine's wall time (target <= 1.10: "
-          f"{'met' if mujoco <= 1.10 else 'NOT met'}); the hold phase adds {hold:.2f} s of wall time to the "
+          f"Engines: the motion on mujoco takes {mujoco:.2f}x the builtin engine's wall time (medians; rounds "
+          f"{rounds[0]:.2f}-{rounds[-1]:.2f}x; target <= 1.10: {verdict}); the hold phase adds {hold:.2f} s of wall time to the "
           f"whole trial (target <= 3 s: {'met' if hold <= 3.0 else 'NOT met'}).")
     return 0
 
