@@ -122,6 +122,25 @@ def engine_cycle_us(engine: str, scenario: str, cycles: int) -> float:
     return (time.process_time() - t0) / cycles * 1e6
 
 
+def _time_engine_calls(engine: Any) -> list[float]:
+    """Wrap the engine's per-cycle calls (step, states, contacts, pose) of a running node so that their
+    thread CPU time adds up in the returned one-element list: the engine's share of the node's cycle,
+    as it costs inside the ROS loop (with the caches the rest of the cycle leaves), not in a tight loop."""
+    total = [0.0]
+    for name in ("step", "arm_snapshot", "hand_arrays", "hand_snapshot", "world_contacts", "object_world_pose"):
+        call = getattr(engine, name)
+
+        def timed(*args: Any, _call: Callable[..., Any] = call) -> Any:
+            t0 = time.thread_time()
+            try:
+                return _call(*args)
+            finally:
+                total[0] += time.thread_time() - t0
+
+        setattr(engine, name, timed)
+    return total
+
+
 # -- realtime pacing (moved here from the tests: a wall-clock figure) -----------------------------
 def realtime_tracking(domain: int, wall_seconds: float) -> tuple[float, str]:
     """``clock_mode: realtime`` in one process: sim time advanced per wall second over ``wall_seconds``."""
@@ -182,6 +201,7 @@ def lockstep_rtf(domain: int, executor: str, scenario: str, sim_seconds: float,
             overrides.append(Parameter("object.position", value=[float(v) for v in pos]))
         sim = SimBackendNode(context=ctx, parameter_overrides=overrides)
         nodes.append(sim)
+        engine_cpu = _time_engine_calls(sim.sim)
         if scenario == "drivers":
             from dlr_hand_driver.node import DlrHandDriverNode
             from manus_driver.node import ManusDriverNode
@@ -209,13 +229,16 @@ def lockstep_rtf(domain: int, executor: str, scenario: str, sim_seconds: float,
         while sim.sim.time_ns < warm and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
         w0, c0, s0 = time.perf_counter(), time.process_time(), sim.sim.time_ns
+        engine_cpu[0] = 0.0
         while sim.sim.time_ns < s0 + sim_seconds * 1e9 and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
         w1, c1, s1 = time.perf_counter(), time.process_time(), sim.sim.time_ns
         rtf = (s1 - s0) / 1e9 / (w1 - w0)
         # CPU time of the whole process (backend and responders) per sim second: less sensitive to the
         # machine's load than the wall-clock factor
-        note = f"CPU {(c1 - c0) / ((s1 - s0) / 1e9):.2f} s per sim s"
+        cycles = (s1 - s0) / sim.sim.step_ns / sim._cycle_steps
+        note = (f"CPU {(c1 - c0) / ((s1 - s0) / 1e9):.2f} s per sim s, of which the engine's calls "
+                f"{engine_cpu[0] / cycles * 1e6:.0f} us per cycle")
         if scenario == "contact":
             note += f"; {len(sim.sim.world_contacts())} contacts"
         if sim.resends:
