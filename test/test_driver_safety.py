@@ -308,8 +308,17 @@ def test_an_exception_in_the_control_cycle_ends_with_zero_torque_one_line_and_a_
     assert client.wait_for_server(timeout_sec=60.0), proc.output()[-1500:]
     assert wait_for(lambda: obs.commands_since(which, 0.0), 60.0), proc.output()[-1500:]
     goal = reach_goal(TARGET_CMC, 4.0) if which == "arm" else grasp_goal(*HAND_CLOSE, duration=4.0)
-    handle = wait_future(client.send_goal_async(goal), 30.0)
-    assert handle.accepted
+    # On a loaded machine a goal can end (a stall: the state watchdog aborts it) before the fault's 100 busy
+    # cycles: the driver then still runs, and the next goal carries on counting (at most 3 goals).
+    for _attempt in range(3):
+        handle = wait_future(client.send_goal_async(goal), 30.0)
+        assert handle.accepted
+        result = handle.get_result_async()
+        assert wait_for(lambda r=result: not proc.alive() or r.done(), 120.0), proc.output()[-2000:]
+        if not proc.alive():
+            break
+    assert wait_for(lambda: not proc.alive(), 30.0), "3 goals ended before the fault's 100 busy cycles:\n" + \
+        proc.output()[-2000:]
     exit_code = proc.proc.wait(timeout=120)
     assert wait_for(lambda: obs.quiet_for(1.0), 60.0)
     log = proc.output()
