@@ -246,8 +246,16 @@ def test_a_driver_restarted_after_sigkill_commands_before_its_dead_predecessor_t
     t_kill = time.monotonic()
     second = start_driver(node_process, "arm", "wall", loose)
     assert wait_for(lambda: obs.commands_since("arm", t_kill), 60.0), second.output()[-1500:]
-    reach = wait_future(obs.reach.send_goal_async(reach_goal(START_CMC, 4.0)), 30.0)   # torques, not zero
-    assert reach.accepted
+    # torques, not zero. The client still matches the dead driver's goal server (its participant lingers),
+    # so it took the new server for ready before the new server had matched this client: a goal sent in
+    # that window goes unanswered (seen once on a quiet machine). Sent again after 15 s, at most 5 times.
+    reach = None
+    for _ in range(5):
+        sent = obs.reach.send_goal_async(reach_goal(START_CMC, 4.0))
+        if wait_for(sent.done, 15.0) and sent.result().accepted:
+            reach = sent.result()
+            break
+    assert reach is not None, second.output()[-1500:]
 
     def applied_with_the_dead_one_matched() -> bool:
         """A backend diagnostic below ERROR counting one live and one dead publisher on the arm's topic,

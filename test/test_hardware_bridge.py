@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from support.processes import priority_prefix, ros_environment
 from support.waiting import wait_for
@@ -97,8 +98,11 @@ def test_a_hardware_trial_against_the_reference_bridge(node_process: Any, tmp_pa
     assert 0.0 <= tr["t"][0] < tr["t"][-1] < 600.0
     start, target = data.events["reach_result"]["start_position"], data.events["reach_goal"]["target"]
     assert math.dist(tr["desired"][0], start[:2]) < 1e-3 and math.dist(tr["desired"][-1], target[:2]) < 1e-6
-    peak = 15 / 8 * math.dist(start[:2], target[:2]) / 2.0   # the quintic's peak speed over the 2 s reach
-    assert max(tr["desired_speed"]) == pytest.approx(peak, rel=0.02)
+    # the quintic's speed over the 2 s reach at every recorded sample (30 L/T tau^2 (1 - tau)^2): exact at
+    # each sample, so a stalled recording (a gap of 1.1 s seen on a busy machine) cannot hide or fake it
+    length, tau = math.dist(start[:2], target[:2]), np.clip(tr["t"] / 2.0, 0.0, 1.0)
+    assert np.allclose(tr["desired_speed"], 30.0 * length / 2.0 * tau**2 * (1.0 - tau) ** 2, rtol=0.0, atol=1e-9)
+    assert (tau > 0.25).any() and (tau < 0.75).any()
     assert max(tr["driver_error"]) <= report["arm"]["max_tracking_error_mm"] / 1e3 + 1e-12
     assert max(tr["driver_error"]) > 0.5 * report["arm"]["max_tracking_error_mm"] / 1e3
     assert set(report["files"]["plots"]) == {"grasp_geometry.png", "hand_tracking.png", "arm_reach.png"}
