@@ -25,11 +25,21 @@ def ros_environment() -> dict[str, str]:
     return env
 
 
-#: The niceness node processes start with when the user may raise priority (root, CAP_SYS_NICE): the
-#: way a robot PC runs its control loops. On a machine loaded beyond its cores (the suite beside CPU-bound
-#: jobs), a 500 Hz wall-clock loop at normal priority gets a fraction of a core and stalls for hundreds of
-#: milliseconds: its drivers then (rightly) abort. Only the nodes under test are raised, not pytest.
+#: The niceness wall-clock node processes start with when the user may raise priority (root,
+#: CAP_SYS_NICE): the way a robot PC runs its control loops. On a machine loaded beyond its cores (the
+#: suite beside CPU-bound jobs), a 500 Hz wall-clock loop at normal priority gets a fraction of a core and
+#: stalls for hundreds of milliseconds: its drivers then (rightly) abort. Only real-time processes are
+#: raised (see :func:`runs_on_the_wall_clock`): lockstep nodes take all the CPU they are given, and raised
+#: with them they would starve the other worker's real-time tests (seen: a 0.8 s gap in a bridge's states).
 NODE_NICENESS = -10
+
+#: Arguments that make a command a real-time one: a backend or driver on the wall clock or on timers.
+REALTIME_MARKERS = ("clock_mode:=realtime", "trigger:=timer", "--realtime", "--hardware", "reference_bridge.py")
+
+
+def runs_on_the_wall_clock(cmd: list[str] | tuple[str, ...]) -> bool:
+    """Whether ``cmd`` runs a control loop paced by the wall clock (by its arguments)."""
+    return any(marker in arg for arg in cmd for marker in REALTIME_MARKERS)
 
 
 @functools.cache
@@ -49,7 +59,8 @@ class NodeProcess:
         self.cmd = cmd
         self.log_path = log
         self._log = open(log, "wb")
-        self.proc = subprocess.Popen([*priority_prefix(), *cmd], env=env, stdout=self._log, stderr=subprocess.STDOUT,
+        prefix = priority_prefix() if runs_on_the_wall_clock(cmd) else ()
+        self.proc = subprocess.Popen([*prefix, *cmd], env=env, stdout=self._log, stderr=subprocess.STDOUT,
                                      start_new_session=True, cwd=str(ROOT))
 
     def output(self) -> str:
