@@ -115,6 +115,22 @@ def _synthetic(duration: float = 1.2) -> TrialData:
     return TrialData(events, arm_series, hand_series, [(5.5, [{"finger": "ring", "link": "distal", "normal_force": 2.0}])])
 
 
+def test_a_trial_cut_short_before_its_grasp_states_still_gets_a_report() -> None:
+    """Hand states that stop before the grasp's start (a bridge silent from then on: the grasp failed on
+    its state timeout) leave nothing to compare: no tracking figures, no exception (seen on a loaded
+    machine: the trial wrote no report)."""
+    data = _synthetic()
+    keep = data.hand.t < 4.0
+    data = TrialData(data.events, data.arm, Series(data.hand.t[keep], data.hand.names, data.hand.position[keep],
+                                                   data.hand.velocity[keep]), data.contacts)
+    data.events["grasp_result"] = {"success": False, "message": "safe stop: no joint state for 2.002 s",
+                                   "elapsed": 2.0, "end_s": 7.0}
+    assert hand_tracking(data) == {}
+    report = build_report(data, load_arm())
+    assert "hand_tracking_max_error_deg" not in report
+    assert "safe stop" in render_markdown(report)
+
+
 def test_report_from_synthetic_trial() -> None:
     data = _synthetic()
     report = build_report(data, load_arm())

@@ -123,6 +123,8 @@ def hand_tracking(data: TrialData) -> dict[str, Any]:
             qf[names.index(name)] = value
     traj = PolynomialTrajectory(q0, qf, duration, "cubic", t0)
     mask = (data.hand.t >= t0) & (data.hand.t <= trial_end(data))
+    if not mask.any():   # no hand state after the grasp's start (a trial cut short): nothing to compare
+        return {}
     t = data.hand.t[mask]
     desired = traj.sample_many(t)[0]
     return {"t": t - t0, "desired": desired, "measured": data.hand.position[mask],
@@ -136,6 +138,8 @@ def arm_tracking(data: TrialData, arm: ArmModel) -> dict[str, Any]:
         return {}
     t0, duration = reach["start_s"], reach["duration_s"]
     mask = (data.arm.t >= t0 - 1e-9) & (data.arm.t <= trial_end(data))
+    if not mask.any():   # no arm state after the reach's start
+        return {}
     t = data.arm.t[mask]
     cmc = np.array([arm.ee_to_cmc(arm.fk(q)) for q in data.arm.position[mask]])
     start = np.asarray(reach["start_cmc"], dtype=float)
