@@ -41,7 +41,15 @@ def test_runtime_changes_take_effect_or_are_refused_with_the_reason(
     spin(obs)
     assert client.wait_for_services(timeout_sec=60.0), driver.output()[-2000:]
     names = sorted({n for n, *_ in REFUSED[which]} | {n for n, _ in ACCEPTED[which]})
-    before = wait_future(client.get_parameters(names), 30.0).values
+    # the first call is sent again when unanswered (idempotent): right after start-up the driver's response
+    # writer may not have discovered this client's reader yet, and Fast DDS drops the response (seen in CI-like runs)
+    before = None
+    for _ in range(3):
+        first = client.get_parameters(names)
+        if wait_for(first.done, 20.0):
+            before = first.result().values
+            break
+    assert before is not None, driver.output()[-2000:]
     for name, value, words in REFUSED[which]:
         res = wait_future(client.set_parameters([Parameter(name, value=value)]), 30.0).results[0]
         assert not res.successful, (name, value)
