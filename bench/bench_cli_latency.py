@@ -84,7 +84,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rounds", type=int, default=None, metavar="N", help="rounds (default 15, quick 5)")
     args = parser.parse_args(argv)
     rounds = args.rounds or (5 if args.quick else 15)
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    from grasp_common.isolation import isolate
+
+    print(f"ROS_DOMAIN_ID={isolate()} (isolated: DDS on loopback, a domain of its own)")
 
     node = subprocess.Popen([str(BIN / "grasp_planner_node")], cwd=str(ROOT), stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
