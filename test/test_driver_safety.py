@@ -41,13 +41,15 @@ def zero(cmd: tuple[float, list[str], list[float], int] | None) -> bool:
 
 
 def up(obs: Observer, procs: list[Any], since: float = 0.0) -> None:
-    """Wait until both action servers answer and both drivers command (since ``since``, monotonic)."""
+    """Wait until both action servers answer and both drivers command with valid states (an OK
+    diagnostic; since ``since``, monotonic). A goal sent before a driver's first state is refused."""
     def out() -> str:
         return "\n".join(p.output()[-1500:] for p in procs)
     assert obs.reach.wait_for_server(timeout_sec=60.0), out()
     assert obs.grasp.wait_for_server(timeout_sec=60.0), out()
     for which in DRIVERS:
         assert wait_for(lambda w=which: obs.commands_since(w, since), 60.0), out()
+        assert wait_for(lambda w=which: any(d[1] == 0 for d in obs.diagnostics_since(w, since)), 60.0), out()
 
 
 def send_both(obs: Observer, reach_to: tuple[float, ...], hand_to: tuple[list[str], list[float]],
@@ -381,7 +383,11 @@ def test_noisy_encoders_abort_both_goals_by_tracking_supervision_then_new_goals_
                 assert all(abs(e) <= lim + 1e-9 for e, lim in zip(c[2], limits[which], strict=True)), c
     res = wait_future(params.set_parameters([Parameter("fault_noise_position_std", value=0.0)]), 30.0).results[0]
     assert res.successful, res.reason
-    reach, grasp = send_both(obs, START_CMC, (HAND_CLOSE[0], [math.radians(10.0)] * 4))
+    # every finger named: a joint a goal leaves out keeps its hold target, here a noisy sample (seen, with a
+    # goal naming four joints: middle_pip, left out, ended 1.1 deg short, ring and little stopped on contact)
+    hand_open = ([f"{f}_{j}" for f in ("index", "middle", "ring", "little") for j in ("mcp", "pip", "dip")],
+                 [math.radians(10.0)] * 12)
+    reach, grasp = send_both(obs, START_CMC, hand_open)
     for h in (reach, grasp):
         r = wait_future(h.get_result_async(), 120.0)
         assert r.status == 4, r.result.message

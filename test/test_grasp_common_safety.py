@@ -92,10 +92,48 @@ def test_future_stamp_is_malformed_never_accepted_and_the_stream_recovers() -> N
     assert bad is not None and "jumped" in bad and "max_stamp_lead 0.25" in bad      # on a timer
     for k in range(4):                                          # five of them
         assert sup.state(10_000 * MS + k * 2 * MS, (22 + 2 * k) * MS) is not None
-    back = sup.state(30 * MS, 30 * MS)                          # the genuine stream again: backwards once
-    assert back is not None and "went backwards" in back
-    assert sup.state(32 * MS, 32 * MS) is None                  # then accepted
-    assert sup.malformed == 6
+    assert sup.state(30 * MS, 30 * MS) is None                  # the genuine stream again: accepted at once
+    assert sup.state(32 * MS, 32 * MS) is None                  # (the forged stamps are no reference)
+    assert sup.malformed == 5
+
+
+def test_a_forged_stamp_after_a_pause_that_empties_the_window_is_still_a_jump() -> None:
+    """A lockstep backend waits 1.3 s for a participant (under lockstep_state_timeout 1.5 s)."""
+    sup = SafetySupervisor(LIMITS, lockstep=True)
+    assert stream(sup, [(k * 2 * MS, k * MS) for k in range(100)]) == [None] * 100
+    pause = 99 * MS + 1300 * MS
+    assert sup.check(pause - 1 * MS) is None                    # the watchdog has not tripped
+    forged = sup.state(10_000 * MS, pause)
+    assert forged is not None and "jumped" in forged and "max_stamp_jump 0.02" in forged
+    # interleaved with the genuine stream, no forged state is ever taken, nor any genuine one refused
+    results = [sup.state(stamp, pause + k * MS) for k, stamp in
+               enumerate([200 * MS, 10_002 * MS, 202 * MS, 10_004 * MS, 204 * MS, 10_006 * MS, 206 * MS], 1)]
+    assert results[0::2] == [None] * 4 and all(r is not None and "jumped" in r for r in results[1::2])
+    # a genuine state after a pause (sim time stopped with it) is no jump
+    assert sup.state(208 * MS, pause + 2000 * MS) is None
+
+
+def test_a_stream_that_jumped_is_a_new_time_base_once_consistent_for_the_window_or_after_a_trip() -> None:
+    """The state stream was dropped 1.2 s while a lockstep backend ran on (sim time 3 s ahead)."""
+    sup = SafetySupervisor(LIMITS, lockstep=True)
+    assert stream(sup, [(k * 2 * MS, k * MS) for k in range(100)]) == [None] * 100
+    resumed = 99 * MS + 1200 * MS
+    jumped = [sup.state(3_000 * MS + k * 2 * MS, resumed + k * MS) for k in range(1000)]
+    assert all(r is not None and "jumped" in r for r in jumped)             # malformed for stamp_window...
+    assert sup.state(5_000 * MS, resumed + 1000 * MS) is None              # ...then its time base
+    assert sup.state(5_002 * MS, resumed + 1001 * MS) is None
+    # a genuine state between the jumped ones restarts the count
+    sup = SafetySupervisor(LIMITS, lockstep=True)
+    stream(sup, [(k * 2 * MS, k * MS) for k in range(100)])
+    assert sup.state(3_000 * MS, resumed) is not None
+    assert sup.state(200 * MS, resumed + 600 * MS) is None
+    assert sup.state(3_002 * MS, resumed + 700 * MS) is not None
+    assert sup.state(3_004 * MS, resumed + 1100 * MS) is not None           # 0.4 s since it restarted
+    # after the watchdog tripped (the goal is aborted then) the new time base is taken at once
+    sup = SafetySupervisor(LIMITS, lockstep=True)
+    stream(sup, [(k * 2 * MS, k * MS) for k in range(100)])
+    assert sup.check(99 * MS + 1600 * MS) is None and sup.check(99 * MS + 1700 * MS) is not None
+    assert sup.state(3_000 * MS, 99 * MS + 1800 * MS) is None and sup.silence is None
 
 
 def test_on_a_timer_the_end_of_a_delay_is_not_a_jump_but_in_lockstep_it_would_be() -> None:

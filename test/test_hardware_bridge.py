@@ -11,14 +11,14 @@ from __future__ import annotations
 import ast
 import json
 import math
-import subprocess
+import re
 import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-from support.processes import priority_prefix, ros_environment
+from support.processes import ros_environment, run_raised
 from support.waiting import wait_for
 
 BRIDGE = Path(__file__).parent / "support" / "reference_bridge.py"
@@ -43,6 +43,18 @@ def _nulls(x: Any, path: str = "") -> list[str]:
     return []
 
 
+STALL_S = 0.5   # s: a pause of the bridge's cycle or of the trial's loops this long is the machine's, not the contract's
+
+
+def _stalls(bridge_log: str, report: dict[str, Any]) -> list[str]:
+    """The stalls of the stand-in machine during one trial: the bridge's late cycles, the drivers' pauses."""
+    found = [f"bridge {m.group(1)} s" for m in re.finditer(r"state cycle ([0-9.]+) s after", bridge_log)
+             if float(m.group(1)) >= STALL_S]
+    found += [f"{name} loop {c['max_gap_ms']:.0f} ms" for name, c in report.get("control", {}).items()
+              if c.get("max_gap_ms", 0.0) >= 1e3 * STALL_S]
+    return found
+
+
 @pytest.mark.xdist_group("wall_clock")
 def test_a_hardware_trial_against_the_reference_bridge(node_process: Any, tmp_path: Path,
                                                         monkeypatch: pytest.MonkeyPatch) -> None:
@@ -58,25 +70,37 @@ def test_a_hardware_trial_against_the_reference_bridge(node_process: Any, tmp_pa
     monkeypatch.setenv("ROS_DOMAIN_ID", domain)
     bridge = node_process(sys.executable, str(BRIDGE), env={**ros_environment(), "ROS_DOMAIN_ID": domain})
     assert wait_for(bridge.alive, 5.0)
-    out = tmp_path / "hw"
-    # A loaded 2-core test machine stalls the real-time loops for up to 0.6 s (seen): a state timeout and
-    # a final tolerance to match; the contract, not the control quality, is under test here.
+    # A loaded 2-core test machine stalls the real-time loops for up to 0.6 s (seen), once 1.3 s during
+    # the grasp (its 1.2 s cubic ran out meanwhile, and the 0.5 s to settle with it): a state timeout,
+    # tolerances and a settle time to match; the contract, not the control quality, is under test here.
     params = tmp_path / "loaded_machine.yaml"
     params.write_text("/**:\n  ros__parameters:\n    state_timeout: 2.0\n    max_saturation_time: 10.0\n"
                       "    max_stamp_lead: 2.0\n"
                       "manus_driver:\n  ros__parameters:\n    success_tolerance: 0.01\n    path_tolerance: 0.5\n"
-                      "dlr_hand_driver:\n  ros__parameters:\n    path_tolerance: 3.0\n")
+                      "dlr_hand_driver:\n  ros__parameters:\n    path_tolerance: 3.0\n    settle_timeout: 5.0\n")
     # The trial in a process of its own, as a lab runs it: in this worker's process, threads left by
     # earlier tests starved its 500 Hz drivers for 2 s now and then (a state-timeout abort, full runs only).
-    trial = subprocess.run([*priority_prefix(), str(Path(sys.executable).parent / "reach-and-grasp"), "--hardware",
-                            "--case", "A",
+    # A whole process on this shared machine now and then stops for 1-2 s (seen with two CPU burners beside
+    # the suite: the bridge's own timer, and even a faulthandler thread armed to report the stall, ran not
+    # once). A wall-clock trial rightly fails then; the trial runs again, at most twice, only when the
+    # bridge logged such a stall or the trial's own loops paused that long (report "control"), so that a
+    # failure of the contract itself still fails here at once.
+    for attempt in range(3):
+        out = tmp_path / f"hw{attempt}"
+        logged = len(bridge.output())
+        trial = run_raised([str(Path(sys.executable).parent / "reach-and-grasp"), "--hardware", "--case", "A",
                             "--output", str(out), "--quiet", "--params-file", str(params)],
-                           env={**ros_environment(), "ROS_DOMAIN_ID": domain}, capture_output=True, text=True,
-                           timeout=600)
-    code = trial.returncode
-    assert (out / "report.json").is_file(), (code, trial.stdout[-3000:], trial.stderr[-3000:], bridge.output()[-2000:])
-    report = json.loads((out / "report.json").read_text())
-    assert code == 0, (report.get("failed_phase"), report.get("message"), bridge.output()[-2000:])
+                           env={**ros_environment(), "ROS_DOMAIN_ID": domain}, timeout=600)
+        code = trial.returncode
+        assert (out / "report.json").is_file(), (code, trial.stdout[-3000:], trial.stderr[-3000:],
+                                                 bridge.output()[-2000:])
+        report = json.loads((out / "report.json").read_text())
+        stalls = _stalls(bridge.output()[logged:], report)
+        if code == 0 or not stalls or attempt == 2:
+            break
+        print(f"attempt {attempt + 1} failed ({report.get('failed_phase')}: {report.get('message')}) "
+              f"while the machine stalled: {stalls}; again")
+    assert code == 0, (report.get("failed_phase"), report.get("message"), stalls, bridge.output()[-2000:])
     assert bridge.alive()
     # one time base, relative to the reach's start: no epoch anywhere
     phases = report["phases_s"]

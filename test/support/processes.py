@@ -31,6 +31,12 @@ def ros_environment() -> dict[str, str]:
 #: stalls for hundreds of milliseconds: its drivers then (rightly) abort. Only real-time processes are
 #: raised (see :func:`runs_on_the_wall_clock`): lockstep nodes take all the CPU they are given, and raised
 #: with them they would starve the other worker's real-time tests (seen: a 0.8 s gap in a bridge's states).
+#: Each such process starts a session of its own, and the kernel schedules sessions as groups
+#: (``sched_autogroup``): a niceness orders processes only within their group, so the group's niceness is
+#: raised too (:func:`raise_session`). With the process's niceness alone, the reference bridge and a
+#: hardware trial still stopped for 1-2 s beside two CPU burners; with the group's, the longest pause of
+#: their loops was 0.34 s. (The real-time policy, ``chrt``, did as well for those two, but starved the
+#: tests' own observers, at normal priority, for seconds.)
 NODE_NICENESS = -10
 
 #: Arguments that make a command a real-time one: a backend or driver on the wall clock or on timers.
@@ -52,6 +58,32 @@ def priority_prefix() -> tuple[str, ...]:
     return (nice, "-n", str(NODE_NICENESS)) if probe.returncode == 0 and not probe.stderr else ()
 
 
+def raise_session(pid: int) -> None:
+    """Give the scheduling group of ``pid``'s session (``sched_autogroup``) the raised niceness: with
+    autogroups, a process's own niceness orders it only within its session's group."""
+    try:
+        Path(f"/proc/{pid}/autogroup").write_text(str(NODE_NICENESS))
+    except OSError:
+        pass
+
+
+def run_raised(cmd: list[str], env: dict[str, str], timeout: float) -> subprocess.CompletedProcess[str]:
+    """``subprocess.run(cmd)`` (output captured, as text) raised like a wall-clock node process, in a
+    session of its own."""
+    prefix = priority_prefix()
+    with subprocess.Popen([*prefix, *cmd], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                          start_new_session=True, cwd=str(ROOT)) as proc:
+        if prefix:
+            raise_session(proc.pid)
+        try:
+            out, err = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, err = proc.communicate()
+            raise
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+
+
 class NodeProcess:
     """A node (or any command) running in a subprocess with the test's ROS environment."""
 
@@ -59,9 +91,12 @@ class NodeProcess:
         self.cmd = cmd
         self.log_path = log
         self._log = open(log, "wb")
-        prefix = priority_prefix() if runs_on_the_wall_clock(cmd) else ()
+        raised = runs_on_the_wall_clock(cmd)
+        prefix = priority_prefix() if raised else ()
         self.proc = subprocess.Popen([*prefix, *cmd], env=env, stdout=self._log, stderr=subprocess.STDOUT,
                                      start_new_session=True, cwd=str(ROOT))
+        if raised and prefix:
+            raise_session(self.proc.pid)
 
     def output(self) -> str:
         if not self._log.closed:

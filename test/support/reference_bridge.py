@@ -59,6 +59,7 @@ OPEN_DEG = {"abd": 0.0, "mcp": 5.0, "pip": 5.0, "dip": 5.0}
 HAND_INERTIA = {"abd": 5.0e-4, "mcp": 5.0e-4, "pip": 4.0e-4}   # kg m^2 (the PIP moves the PIP-DIP pair)
 HAND_DAMPING = {"abd": 0.3, "mcp": 0.3, "pip": 0.3}           # N m s / rad (nominal 0.02)
 PHYSICS_DT = 0.0005         # s, the plant's integration step
+LATE_CYCLE = 0.1            # s between two state cycles: logged (the bridge itself stalled)
 
 
 def arm_ik(x: float, y: float) -> tuple[float, float]:
@@ -163,6 +164,8 @@ class ReferenceBridge(Node):
 
     def _cycle(self) -> None:
         now = time.monotonic()
+        if now - self._last_step > LATE_CYCLE:   # said in the log, so that a test's failure shows who stalled
+            self.get_logger().warning(f"state cycle {now - self._last_step:.3f} s after the previous one")
         arm_tau, hand_tau = self._torques(now)
         steps = max(1, min(200, round((now - self._last_step) / PHYSICS_DT)))   # a stalled timer catches up
         self._last_step = now

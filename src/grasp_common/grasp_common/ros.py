@@ -39,10 +39,12 @@ STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=Re
 COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
 """Joint commands (torques) to the hardware or the backend."""
 
-STREAM_WRITER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-"""Publishers of the 500 Hz streams (joint states, commands, ``/clock``): 2 s of history, so that a
-reliable reader that lags (the trial's recorder with one process per node, on a loaded machine)
-loses no sample; a writer's depth 10 dropped some. Readers choose their own depth: the control
+STREAM_WRITER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+"""Publishers of the sampled streams (joint states, commands, ``/clock`` at 500 Hz, the backend's
+contacts): 10 s of the 500 Hz streams' history, so that a reliable reader that lags (the trial's
+recorder with one process per node, on a loaded machine, while a lockstep run goes faster than
+real time) loses no sample: a writer's depth 10 dropped some (the contacts kept 10 until a full run
+missed one of their samples). Readers choose their own depth: the control
 loops keep STATE_QOS / COMMAND_QOS (10: a late loop takes the newest), the recorder a deep one."""
 
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,

@@ -10,7 +10,7 @@ command zero torque and abort its goal:
   backend is caught when sim time stops too. The timeout is ``state_timeout`` when the driver runs on
   its timer (hardware, real time) and ``lockstep_state_timeout`` in lockstep (trigger ``state``),
   where a backend legitimately waits for its slowest participant. The fault clears at the next state.
-- **malformed stamps**: a stamp going backwards (the previous state's stamp is later); a stamp
+- **malformed stamps**: a stamp going backwards (the last accepted state's stamp is later); a stamp
   ahead of the driver's clock by more than ``max_stamp_lead``, when the driver passes a clock (the
   system clock: not with sim time, whose ``/clock`` comes on another topic than the states, in an
   order that after a stall of the driver is arbitrary: states 0.6 s ahead of it were seen); or a
@@ -24,6 +24,14 @@ command zero torque and abort its goal:
   a delay raises it by as much (the least-delayed state of the last second may still be 50 ms
   late on a loaded machine): hence the larger bound there. (On a timer a stamp never sets a
   trajectory's time; in lockstep it does.)
+  When no state arrived in the last ``stamp_window`` (a lockstep backend may wait longer than that
+  for a participant without the watchdog tripping), the reference is the last accepted state: a
+  pause lowers a genuine stream's offset, so a forged stamp after a pause is still a jump. A stream
+  that did jump forward (its source kept running while it was silent, or its clock was set ahead)
+  starts a new time base in two ways only: at once after the watchdog tripped on it (its goal was
+  aborted then), or once its states have agreed with one another, each within the jump bound of
+  the one before, for ``stamp_window`` of wall time, every one of them malformed until then (so a
+  forged state between genuine ones never founds a time base).
   A malformed state is never used; the next well-formed one clears the fault (a backwards stamp
   also starts a new time base: a restarted clock is accepted from its second state on).
 
@@ -124,9 +132,11 @@ class SafetySupervisor:
         self.lockstep = bool(lockstep)
         self.limits = limits
         self._arrived_ns: int | None = None        # wall time of the last state message
-        self._stamp_ns: int | None = None          # stamp of the last state message
+        self._stamp_ns: int | None = None          # stamp of the last accepted (or backwards) state
         self._over = 0                             # consecutive checks that found the stream silent
         self._offsets: deque[tuple[int, int]] = deque()   # (arrival, stamp - arrival), decreasing offsets
+        self._last_offset: int | None = None       # offset of the last accepted state
+        self._rebase: tuple[int, int] | None = None   # (first arrival, last offset) of states that jumped together
         self.silence: str | None = None
         """The watchdog's current fault, or None."""
         self.trips = 0
@@ -170,8 +180,8 @@ class SafetySupervisor:
         """
         stamp, wall = int(stamp_ns), int(wall_ns)
         previous = self._stamp_ns
+        tripped = self.silence is not None
         self._arrived_ns = wall
-        self._stamp_ns = stamp
         self._over = 0
         self.silence = None
         problem: str | None = None
@@ -179,25 +189,48 @@ class SafetySupervisor:
         window = self._offsets
         while window and window[0][0] < wall - self._window_ns:
             window.popleft()
+        reference = window[0][1] if window else (None if tripped else self._last_offset)
+        bound_ns = self._jump_ns if self.lockstep else self._lead_ns
         if previous is not None and stamp < previous:
             problem = (f"joint state stamp went backwards: {stamp / NS:.6f} s after {previous / NS:.6f} s "
                        "(a new time base is accepted from its next state)")
             window.clear()
+            self._last_offset = None
+            self._stamp_ns = stamp
         elif clock_ns is not None and stamp - int(clock_ns) > self._lead_ns:
             problem = (f"joint state stamped {stamp / NS:.6f} s, {(stamp - int(clock_ns)) / NS:.6f} s ahead of the "
                        f"driver's clock (max_stamp_lead {self._limits.max_stamp_lead:g} s)")
-        elif window and offset - window[0][1] > (self._jump_ns if self.lockstep else self._lead_ns):
+        elif reference is not None and offset - reference > bound_ns and not self._rebased(wall, offset, bound_ns):
             bound = (f"max_stamp_jump {self._limits.max_stamp_jump:g} s" if self.lockstep
                      else f"max_stamp_lead {self._limits.max_stamp_lead:g} s")
-            problem = (f"joint state stamp {stamp / NS:.6f} s jumped {(offset - window[0][1]) / NS:.6f} s ahead of "
+            problem = (f"joint state stamp {stamp / NS:.6f} s jumped {(offset - reference) / NS:.6f} s ahead of "
                        f"the wall time elapsed ({bound})")
+            return self._malformed(problem)
+        self._rebase = None
         if problem is not None:
-            self.malformed += 1
-            return problem
+            return self._malformed(problem)
         while window and window[-1][1] <= offset:
             window.pop()
         window.append((wall, offset))
+        self._last_offset = offset
+        self._stamp_ns = stamp
         return None
+
+    def _malformed(self, problem: str) -> str:
+        self.malformed += 1
+        return problem
+
+    def _rebased(self, wall: int, offset: int, bound_ns: int) -> bool:
+        """Account for a state that jumped; whether it completes a new time base (see the module docstring)."""
+        run = self._rebase
+        if run is None or offset - run[1] > bound_ns:
+            self._rebase = (wall, offset)
+            return False
+        if wall - run[0] < self._window_ns:
+            self._rebase = (run[0], offset)
+            return False
+        self._offsets.clear()
+        return True
 
     def check(self, wall_ns: int) -> str | None:
         """The watchdog, called periodically on wall time: the silence fault, or None.

@@ -156,6 +156,9 @@ class TrialExecutive(Node):
         recorded = {e.partition(":")[0] for e in self.p["record_topics"]}
         self._commands_awaited = recorded & set(COMMAND_TOPICS)
         self._streams_awaited = self._commands_awaited | (recorded & {self._arm_topic, self._hand_topic})
+        if simulation:   # the backend's contact samples too (the report counts them up to the trial's end)
+            self._streams_awaited |= {e.partition(":")[0] for e in self.p["record_topics"]
+                                      if e.partition(":")[2] == "grasp_interfaces/msg/ContactArray"}
         self._subs = []
         for entry in self.p["record_topics"]:
             topic, _, type_name = entry.partition(":")
@@ -262,8 +265,9 @@ class TrialExecutive(Node):
         return self._commands_awaited <= self._stream_stamps.keys()
 
     def recorded_through(self, t_ns: int) -> bool:
-        """Whether every recorded joint stream (states, commands) has a message stamped ``t_ns`` or
-        later: the recording holds the trial up to then (a result can overtake the last states)."""
+        """Whether every recorded joint stream (states, commands; in simulation the contact samples)
+        has a message stamped ``t_ns`` or later: the recording holds the trial up to then (a result
+        can overtake the last states)."""
         return all(self._stream_stamps.get(t, -1) >= t_ns for t in self._streams_awaited)
 
     def latest_arm_state(self) -> JointState | None:

@@ -162,7 +162,7 @@ class SimBackendNode(Node):
                                                     event_callbacks=PublisherEventCallbacks(matched=self._on_matched))
                            for s in STREAMS}
         self._clock_pub = self.create_publisher(ClockMsg, topics["clock"], STREAM_WRITER_QOS)
-        self._contacts_pub = self.create_publisher(ContactArray, "~/contacts", 10)
+        self._contacts_pub = self.create_publisher(ContactArray, "~/contacts", STREAM_WRITER_QOS)
         self._markers_pub = self.create_publisher(MarkerArray, "~/scene_markers", LATCHED_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, topics["diagnostics"], 10)
         self._command_topics = {"arm": topics["arm_command"], "hand": topics["hand_command"]}
