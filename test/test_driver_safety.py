@@ -317,6 +317,8 @@ def test_an_exception_in_the_control_cycle_ends_with_zero_torque_one_line_and_a_
     client = obs.reach if which == "arm" else obs.grasp
     assert client.wait_for_server(timeout_sec=60.0), proc.output()[-1500:]
     assert wait_for(lambda: obs.commands_since(which, 0.0), 60.0), proc.output()[-1500:]
+    # valid states first (an OK diagnostic): a goal sent before the driver's first state is refused
+    assert wait_for(lambda: any(d[1] == 0 for d in obs.diagnostics_since(which, 0.0)), 60.0), proc.output()[-1500:]
     goal = reach_goal(TARGET_CMC, 4.0) if which == "arm" else grasp_goal(*HAND_CLOSE, duration=4.0)
     # On a loaded machine a goal can end (a stall: the state watchdog aborts it) before the fault's 100 busy
     # cycles: the driver then still runs, and the next goal carries on counting (at most 3 goals).
