@@ -236,8 +236,9 @@ def test_a_driver_restarted_after_sigkill_commands_before_its_dead_predecessor_t
     first = start_driver(node_process, "arm", "wall", loose)
     assert obs.reach.wait_for_server(timeout_sec=60.0), first.output()[-1500:]
     assert wait_for(lambda: obs.commands_since("arm", 0.0), 60.0)
+    assert wait_for(lambda: any(d[1] == 0 for d in obs.diagnostics_since("arm", 0.0)), 60.0), first.output()[-1500:]
     # the backend has matched the first driver (it applies its torques) before the kill; the goal again
-    # if the driver refused it (no state yet on a loaded machine)
+    # if the driver refused it anyway
     for _ in range(5):
         wait_future(obs.reach.send_goal_async(reach_goal(TARGET_CMC, 4.0)), 30.0)
         if wait_for(lambda: any(not zero(c) for c in obs.states["arm"]), 15.0):
