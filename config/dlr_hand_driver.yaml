@@ -88,6 +88,8 @@ dlr_hand_driver:
       error: 0.0349                       # rad (2 deg)
       time: 0.1                           # s
       release_error: 0.008727             # rad: a stalled finger this close to its target counts as arrived
+      max_cycle_gap: 0.05                 # s: a longer gap between control cycles restarts the stretch (the
+                                          # actuator may have had zero torque: <= the hardware's command timeout)
 
     feedback_rate: 20.0                   # Hz: Grasp feedback while a goal runs
     diagnostics_rate: 1.0                 # Hz: /diagnostics (and at once on a safe stop or recovery)

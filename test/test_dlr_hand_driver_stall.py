@@ -23,6 +23,29 @@ def run(det: StallDetector, steps: int, t0: int, q: np.ndarray, qd: np.ndarray, 
     return t, out
 
 
+
+def test_a_stretch_across_a_stall_of_the_drivers_own_loop_proves_no_contact() -> None:
+    """Cycles 60 ms apart (a starved loop, longer than max_cycle_gap 50 ms): the finger that does not
+    move may have had zero torque meanwhile, so however long it stays so, it has not stopped on
+    contact; the same finger with cycles 2 ms apart has, after stall.time."""
+    q, qd = np.array([0.5, 0.5, 0.9, 0.9]), np.zeros(4)
+    des, target = np.array([0.7, 0.7, 0.9, 0.9]), np.array([0.8, 0.8, 0.9, 0.9])
+    det = StallDetector(FINGERS, PARAMS)
+    assert PARAMS.max_cycle_gap == 0.05
+    assert all(det.update(k * 60 * MS, q, qd, des, target) == () for k in range(50))      # 3 s of it
+    # the loop runs on time again: a new stretch, stopped on contact after stall.time
+    t = 50 * 60 * MS
+    assert [det.update(t + k * 2 * MS, q, qd, des, target) for k in range(52)][-1] == ("a",)
+    # a gap inside an otherwise continuous stretch restarts it
+    det = StallDetector(FINGERS, PARAMS)
+    _, out = run(det, 30, 0, q, qd, des, target)                      # 0..58 ms
+    assert det.update(130 * MS, q, qd, des, target) == ()              # 72 ms gap
+    _, out = run(det, 49, 132 * MS, q, qd, des, target)               # ..228 ms: 98 ms since the gap
+    assert out == ()
+    assert det.update(230 * MS, q, qd, des, target) == ("a",)          # 100 ms since the gap
+    with pytest.raises(ValueError, match="max_cycle_gap"):
+        StallParams(velocity=0.05, error=0.03, time=0.1, release_error=0.0, max_cycle_gap=0.0)
+
 def test_a_finger_blocked_short_of_target_for_the_stall_time_stopped_on_contact() -> None:
     det = StallDetector(FINGERS, PARAMS)
     q = np.array([0.5, 0.5, 0.9, 0.9])

@@ -42,6 +42,7 @@ def runtime_validators(limits: Mapping[str, float]) -> dict[str, Validator]:
         "stall.error": number_in(0.0, 0.5, "rad", lo_open=True),
         "stall.time": number_in(0.0, 2.0, "s"),
         "stall.release_error": number_in(0.0, 0.5, "rad"),
+        "stall.max_cycle_gap": number_in(0.0, 1.0, "s", lo_open=True),
         **{name: number_in(lo, hi, "s") for name, (lo, hi) in RANGES.items()},
     })
     return out

@@ -63,7 +63,8 @@ def build_controller_params(params: Mapping[str, Any]) -> ControllerParams:
     """Goal completion criteria and stall thresholds."""
     stall = StallParams(velocity=_positive(params, "stall.velocity"), error=_positive(params, "stall.error"),
                         time=_positive(params, "stall.time", allow_zero=True),
-                        release_error=_positive(params, "stall.release_error", allow_zero=True))
+                        release_error=_positive(params, "stall.release_error", allow_zero=True),
+                        max_cycle_gap=_positive(params, "stall.max_cycle_gap"))
     return ControllerParams(goal_tolerance=_positive(params, "goal_tolerance", allow_zero=True),
                             settle_velocity=_positive(params, "settle_velocity", allow_zero=True),
                             settle_timeout=_positive(params, "settle_timeout", allow_zero=True), stall=stall,

@@ -5,8 +5,12 @@ A finger is *blocked* in a control cycle when every one of its joints moves slow
 trajectory's desired angle and the final target (so a finger merely resting at the start or the end
 of a motion is not blocked). A finger blocked without interruption for ``time`` seconds has
 *stopped on contact*; that is latched for the rest of the goal, unless the finger later comes
-within ``release_error`` of its target (it was only slowed down). Times are integer nanoseconds.
-Pure module: numpy only.
+within ``release_error`` of its target (it was only slowed down). A blocked stretch counts only
+while the driver's control cycles follow one another within ``max_cycle_gap``: across a longer gap
+(the driver's own loop stalled) the hardware may have applied zero torque (its command timeout),
+so a finger that did not move proves no contact, and the stretch starts again (seen without it: a
+starved loop reported a finger "stopped on contact" 0.71 rad short, with no object). Times are
+integer nanoseconds. Pure module: numpy only.
 """
 
 from __future__ import annotations
@@ -37,20 +41,24 @@ class StallParams:
     release_error : float
         A stalled finger whose actuated joints all come within this of the target is no longer
         reported as stopped (rad), >= 0.
+    max_cycle_gap : float
+        Longest interval between two control cycles within one blocked stretch (s), > 0: at most the
+        command timeout of the hardware (the simulation's ``command_timeout``, 0.05 s).
     """
 
     velocity: float
     error: float
     time: float
     release_error: float
+    max_cycle_gap: float = 0.05
 
     def __post_init__(self) -> None:
-        for name in ("velocity", "error", "time", "release_error"):
+        for name in ("velocity", "error", "time", "release_error", "max_cycle_gap"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"stall {name} must be a finite number >= 0, got {v}")
-        if self.velocity <= 0.0 or self.error <= 0.0:
-            raise ValueError("stall velocity and error thresholds must be > 0")
+        if self.velocity <= 0.0 or self.error <= 0.0 or self.max_cycle_gap <= 0.0:
+            raise ValueError("stall velocity, error and max_cycle_gap must be > 0")
 
 
 class StallDetector:
@@ -78,6 +86,8 @@ class StallDetector:
             self._act[k, b] = True
         self._names = tuple(self._groups)
         self._time_ns = round(params.time * 1e9)
+        self._gap_ns = round(params.max_cycle_gap * 1e9)
+        self._last_t: int | None = None
         self._blocked_since: dict[str, int | None] = {}
         self._stalled: dict[str, bool] = {}
         self.reset()
@@ -86,6 +96,7 @@ class StallDetector:
         """Forget everything (a new goal begins)."""
         self._blocked_since = {f: None for f in self._groups}
         self._stalled = {f: False for f in self._groups}
+        self._last_t = None
 
     @property
     def stalled(self) -> tuple[str, ...]:
@@ -120,6 +131,9 @@ class StallDetector:
         held = np.any(self._act & held_back, axis=1)
         arrived = ~np.any(self._act & (short_tgt > p.release_error), axis=1)
         t = int(t_ns)
+        if self._last_t is not None and t - self._last_t > self._gap_ns:   # the loop stalled: no evidence
+            self._blocked_since = dict.fromkeys(self._names)
+        self._last_t = t
         for k, f in enumerate(self._names):
             if still[k] and held[k]:
                 since = self._blocked_since[f]
