@@ -163,10 +163,15 @@ def test_states_stamped_in_the_future_stop_both_drivers_and_never_skip_ahead(
     up(obs, [backend, arm, hand])
     assert wait_for(lambda: forger.arm.get_subscription_count() > 0 and forger.hand.get_subscription_count() > 0, 30.0)
     t_goals = time.monotonic()
-    reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE, duration=8.0)   # mid-motion at the forgery
+    # 30 s motions: mid-motion at the forgery, however far this observer lags behind the raised node processes
+    # (seen with two CPU burners: an 8 s motion had ended when the observer saw it move)
+    reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE, duration=30.0)
     assert wait_for(lambda: moving(obs, t_goals), 60.0), {w: obs.diagnostics_since(w, t_goals)[-3:] for w in DRIVERS}
     t_forge = time.monotonic()
-    future = (time.time_ns() if mode == "wall" else 0) + 10 * 1_000_000_000
+    # 10 s ahead of the wall clock, or in lockstep of the latest state a command answered (sim time may be
+    # past 10 s by now: a forged 10 s was then a backwards stamp)
+    latest = max(c[3] for w in DRIVERS for c in obs.commands_since(w, t_goals))
+    future = (time.time_ns() if mode == "wall" else latest) + 10 * 1_000_000_000
     for k in range(5):                                   # five of them, 10 s ahead (of sim or of wall time)
         forger.forge(future + k * 2_000_000)
     for h in (reach, grasp):
@@ -366,7 +371,9 @@ def test_noisy_encoders_abort_both_goals_by_tracking_supervision_then_new_goals_
     up(obs, [backend, arm, hand])
     assert params.wait_for_services(timeout_sec=60.0)
     t_goals = time.monotonic()
-    reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE, duration=4.0)
+    # 20 s motions: the noise comes mid-motion however far this observer lags (seen with two CPU burners:
+    # a 4 s reach had ended, successfully, before the noise was set)
+    reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE, duration=20.0)
     assert wait_for(lambda: moving(obs, t_goals), 60.0)
     t_fault = time.monotonic()
     res = wait_future(params.set_parameters([Parameter("fault_noise_position_std", value=0.3)]), 30.0).results[0]
