@@ -86,8 +86,17 @@ def test_a_second_commander_gets_the_arm_zero_torque_and_an_error_until_it_leave
     assert set(during) == {(0.0, 0.0)}
     assert sim.arbiters["arm"].ignored > 0
 
-    intruder.destroy_timer(timer)
-    intruder.destroy_publisher(pub)
+    # The intruder leaves from the executor's own thread: its publisher destroyed from this thread while the
+    # spinner was collecting its entities made the spinner fail (InvalidHandle: destruction was requested).
+    left = threading.Event()
+
+    def leave() -> None:
+        leaver.cancel()
+        intruder.destroy_timer(timer)
+        intruder.destroy_publisher(pub)
+        left.set()
+    leaver = intruder.create_timer(0.01, leave)
+    assert left.wait(30.0), "the intruder could not leave"
     assert wait_for(lambda: not sim.arbiters["arm"].conflict, 30.0), "the intruder's leaving was never seen"
     t_back = sim.sim.time_ns
     assert wait_for(lambda: any(any(e) for e in watcher.efforts_after(t_back)), 30.0), "the driver did not recover"
