@@ -214,7 +214,11 @@ def test_zero_torque_is_the_last_command_on_every_exit(ros_context: Any, spin: A
             os.killpg(p.proc.pid, sig)
         for p in procs.values():
             p.proc.wait(timeout=60)
-        assert wait_for(lambda: obs.quiet_for(1.0), 60.0)    # this observer has taken every command
+        # this observer has taken every command: the zero torque it expects, or the others within 30 s (it
+        # may lag seconds behind the raised node processes: a second of quiet alone came before the last)
+        wait_for(lambda t0=t_start, ws=tuple(procs): all((c := obs.last_command(w)) is not None and c[0] >= t0
+                                                         and zero(c) for w in ws), 30.0)
+        assert wait_for(lambda: obs.quiet_for(1.0), 60.0)
         for which, p in procs.items():
             code = p.proc.wait(timeout=60)
             signals += 1

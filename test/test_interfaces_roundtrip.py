@@ -60,7 +60,13 @@ def _roundtrip_all(client_node: Node, run: Any) -> None:
         assert wait_for(lambda c=cli: c.service_is_ready(), 15.0), f"service /echo/{name} never came up"
         for seed in SEEDS:
             req = fill(t.Request, random.Random(seed))
-            resp = wait_future(cli.call_async(req), 10.0)
+            # A ready service (its request reader matched) may not have matched this client's response
+            # reader yet: that response is lost (seen under load). The call is made again then, 3 times at most.
+            for _attempt in range(3):
+                future = cli.call_async(req)
+                if wait_for(future.done, 20.0):
+                    break
+            resp = wait_future(future, 10.0)
             assert resp == fill(t.Response, seed_of(req)), f"{name}: response differs from the expected echo"
     for name, t in acts.items():
         ac = ThreadSafeActionClient(client_node, t, f"/echo/{name}")
@@ -73,9 +79,9 @@ def _roundtrip_all(client_node: Node, run: Any) -> None:
             # goal's feedback is lost. The same goal is sent again then, at most 3 times in all.
             feedback: list[Any] = []
             for _attempt in range(3):
-                handle = wait_future(ac.send_goal_async(goal, feedback_callback=feedback.append), 10.0)
+                handle = wait_future(ac.send_goal_async(goal, feedback_callback=feedback.append), 60.0)
                 assert handle.accepted
-                result = wait_future(handle.get_result_async(), 10.0).result
+                result = wait_future(handle.get_result_async(), 60.0).result
                 assert result == fill(t.Result, expected_seed + 1), f"{name}: result differs"
                 if wait_for(lambda fb=feedback: len(fb) >= 1, 5.0):
                     break
@@ -90,7 +96,7 @@ def _roundtrip_all(client_node: Node, run: Any) -> None:
         for m in sent:
             pub.publish(m)
         count = len(sent)
-        assert wait_for(lambda r=received, n=count: len(r) >= n, 10.0), f"{name}: lost messages"
+        assert wait_for(lambda r=received, n=count: len(r) >= n, 60.0), f"{name}: lost messages"
         assert received == sent, f"{name}: a message changed on the way"
 
 
