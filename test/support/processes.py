@@ -7,6 +7,7 @@ import os
 import shutil
 import subprocess
 from pathlib import Path
+from typing import Any
 
 from grasp_common.isolation import loopback
 from grasp_common.processes import stop_process
@@ -67,14 +68,20 @@ def raise_session(pid: int) -> None:
         pass
 
 
+def _popen(cmd: list[str], raised: bool, **kwargs: Any) -> subprocess.Popen[Any]:
+    """``cmd`` in a session of its own, from the repository's root; when ``raised`` (and permitted), at
+    the raised niceness, its session's scheduling group too."""
+    prefix = priority_prefix() if raised else ()
+    proc = subprocess.Popen([*prefix, *cmd], start_new_session=True, cwd=str(ROOT), **kwargs)
+    if prefix:
+        raise_session(proc.pid)
+    return proc
+
+
 def run_raised(cmd: list[str], env: dict[str, str], timeout: float) -> subprocess.CompletedProcess[str]:
     """``subprocess.run(cmd)`` (output captured, as text) raised like a wall-clock node process, in a
     session of its own."""
-    prefix = priority_prefix()
-    with subprocess.Popen([*prefix, *cmd], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                          start_new_session=True, cwd=str(ROOT)) as proc:
-        if prefix:
-            raise_session(proc.pid)
+    with _popen(cmd, True, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as proc:
         try:
             out, err = proc.communicate(timeout=timeout)
         except subprocess.TimeoutExpired:
@@ -91,12 +98,7 @@ class NodeProcess:
         self.cmd = cmd
         self.log_path = log
         self._log = open(log, "wb")
-        raised = runs_on_the_wall_clock(cmd)
-        prefix = priority_prefix() if raised else ()
-        self.proc = subprocess.Popen([*prefix, *cmd], env=env, stdout=self._log, stderr=subprocess.STDOUT,
-                                     start_new_session=True, cwd=str(ROOT))
-        if raised and prefix:
-            raise_session(self.proc.pid)
+        self.proc = _popen(cmd, runs_on_the_wall_clock(cmd), env=env, stdout=self._log, stderr=subprocess.STDOUT)
 
     def output(self) -> str:
         if not self._log.closed:
