@@ -20,10 +20,10 @@ REFUSED = {   # driver: (name, value, words of the reason)
     "hand": [("gains.mcp.tau_max", math.inf, "finite"), ("gains.mcp.tau_max", 5.0, "actuator's limit"),
              ("gains.pip.kd", -1.0, "[0, 5]"), ("lockstep_state_timeout", 1e9, "[0.1, 10]"),
              ("hand_file", "/etc/passwd", "read-only"), ("control_rate", 0.001, "read-only"),
-             ("use_sim_time", True, "use_sim_time cannot change")],
+             ("use_sim_time", True, "use_sim_time cannot change"), ("stall.max_cycle_gap", 0.0, "(0, 1]")],
 }
 ACCEPTED = {"arm": [("kp", 400.0), ("state_timeout", 0.5)],
-            "hand": [("gains.mcp.kp", 2.0), ("state_timeout", 0.5)]}
+            "hand": [("gains.mcp.kp", 2.0), ("state_timeout", 0.5), ("stall.max_cycle_gap", 0.02)]}
 SHOWN = {"arm": ("gains", "kp 400 N/m"), "hand": ("gains", "mcp kp 2 ")}
 
 
