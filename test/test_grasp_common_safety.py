@@ -163,3 +163,34 @@ def test_lockstep_faster_than_real_time_and_skipped_states() -> None:
 def test_repeated_stamps_are_not_backwards() -> None:
     sup = SafetySupervisor(LIMITS, lockstep=True)
     assert stream(sup, [(4 * MS, k * 50 * MS) for k in range(100)]) == [None] * 100    # a paused backend
+
+
+@pytest.mark.parametrize("lockstep", [True, False])
+def test_a_forged_past_stamp_is_no_reference_for_a_forged_future_one(lockstep: bool) -> None:
+    """Past then future (sim time: no clock to compare with): both malformed, the genuine stream goes on."""
+    sup = SafetySupervisor(LIMITS, lockstep=lockstep)
+    assert stream(sup, [(10_000 * MS + k * 2 * MS, k * MS) for k in range(100)]) == [None] * 100
+    past = sup.state(1_000 * MS, 100 * MS)
+    assert past is not None and "went backwards" in past
+    future = sup.state(30_000 * MS, 101 * MS)
+    assert future is not None and "jumped" in future
+    assert sup.state(10_200 * MS, 102 * MS) is None              # the genuine stream: accepted at once
+    assert sup.malformed == 2
+    # a second forged past stamp that continues the first is no restart when a genuine state came between
+    assert sup.state(1_000 * MS, 103 * MS) is not None
+    assert sup.state(10_202 * MS, 104 * MS) is None
+    assert sup.state(1_002 * MS, 105 * MS) is not None
+
+
+def test_a_restarted_clock_is_a_new_time_base_from_its_second_state() -> None:
+    sup = SafetySupervisor(LIMITS, lockstep=True)
+    assert stream(sup, [(10_000 * MS + k * 2 * MS, k * MS) for k in range(100)]) == [None] * 100
+    assert sup.state(0, 100 * MS) is not None                     # the backend restarted at sim time 0
+    assert stream(sup, [(k * 2 * MS, 100 * MS + k * MS) for k in range(1, 50)]) == [None] * 49
+    # the old stream's offsets are no longer the reference: a jump on the new base is one
+    assert sup.state(98 * MS + 30 * MS, 150 * MS) is not None
+    # a restart whose second state jumps ahead of its first is not taken
+    sup = SafetySupervisor(LIMITS, lockstep=True)
+    stream(sup, [(10_000 * MS + k * 2 * MS, k * MS) for k in range(100)])
+    assert sup.state(0, 100 * MS) is not None
+    assert sup.state(5_000 * MS, 101 * MS) is not None

@@ -51,7 +51,7 @@ def _stalls(bridge_log: str, report: dict[str, Any]) -> list[str]:
     found = [f"bridge {m.group(1)} s" for m in re.finditer(r"state cycle ([0-9.]+) s after", bridge_log)
              if float(m.group(1)) >= STALL_S]
     found += [f"{name} loop {c['max_gap_ms']:.0f} ms" for name, c in report.get("control", {}).items()
-              if c.get("max_gap_ms", 0.0) >= 1e3 * STALL_S]
+              if (c.get("max_gap_ms") or 0.0) >= 1e3 * STALL_S]     # null: a loop that never ran
     return found
 
 

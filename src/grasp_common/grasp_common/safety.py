@@ -32,8 +32,11 @@ command zero torque and abort its goal:
   aborted then), or once its states have agreed with one another, each within the jump bound of
   the one before, for ``stamp_window`` of wall time, every one of them malformed until then (so a
   forged state between genuine ones never founds a time base).
-  A malformed state is never used; the next well-formed one clears the fault (a backwards stamp
-  also starts a new time base: a restarted clock is accepted from its second state on).
+  A malformed state is never used; the next well-formed one clears the fault. A backwards state is
+  no reference either: a state that continues the stream accepted before it is checked as if the
+  backwards one had not come (so a forged past stamp opens no way to a forged future one), and a
+  restarted clock is accepted from its second state on, when that state continues the backwards
+  one (no earlier stamp, offset within the jump bound); it is then a new time base.
 
 All times are integer nanoseconds. Pure module: no rclpy.
 """
@@ -132,7 +135,8 @@ class SafetySupervisor:
         self.lockstep = bool(lockstep)
         self.limits = limits
         self._arrived_ns: int | None = None        # wall time of the last state message
-        self._stamp_ns: int | None = None          # stamp of the last accepted (or backwards) state
+        self._stamp_ns: int | None = None          # stamp of the last accepted state
+        self._restart: tuple[int, int] | None = None   # (stamp, offset) of the last backwards state
         self._over = 0                             # consecutive checks that found the stream silent
         self._offsets: deque[tuple[int, int]] = deque()   # (arrival, stamp - arrival), decreasing offsets
         self._last_offset: int | None = None       # offset of the last accepted state
@@ -191,13 +195,17 @@ class SafetySupervisor:
             window.popleft()
         reference = window[0][1] if window else (None if tripped else self._last_offset)
         bound_ns = self._jump_ns if self.lockstep else self._lead_ns
+        restart, self._restart = self._restart, None
         if previous is not None and stamp < previous:
-            problem = (f"joint state stamp went backwards: {stamp / NS:.6f} s after {previous / NS:.6f} s "
-                       "(a new time base is accepted from its next state)")
-            window.clear()
-            self._last_offset = None
-            self._stamp_ns = stamp
-        elif clock_ns is not None and stamp - int(clock_ns) > self._lead_ns:
+            if restart is not None and stamp >= restart[0] and offset - restart[1] <= bound_ns:
+                window.clear()              # the second state of a restarted clock: a new time base
+                reference = None
+            else:
+                self._restart = (stamp, offset)
+                return self._malformed(
+                    f"joint state stamp went backwards: {stamp / NS:.6f} s after {previous / NS:.6f} s "
+                    "(a restarted clock is accepted from its next state)")
+        if clock_ns is not None and stamp - int(clock_ns) > self._lead_ns:
             problem = (f"joint state stamped {stamp / NS:.6f} s, {(stamp - int(clock_ns)) / NS:.6f} s ahead of the "
                        f"driver's clock (max_stamp_lead {self._limits.max_stamp_lead:g} s)")
         elif reference is not None and offset - reference > bound_ns and not self._rebased(wall, offset, bound_ns):
