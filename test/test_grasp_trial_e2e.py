@@ -200,11 +200,16 @@ def test_bad_arguments_exit_2(tmp_path: Path) -> None:
 
 @pytest.mark.xdist_group("wall_clock")  # one process per node: the heaviest tests
 def test_processes_mode_gives_the_same_report(case_a: tuple[int, Path, dict[str, Any]], tmp_path: Path) -> None:
+    # The drivers' lockstep watchdog at its longest (10 s): with the colcon test's compilers on the other
+    # worker, the backend process once stopped whole for 2 s (no resend timer ran either) and the 1.5 s
+    # default tripped. The watchdog has tests of its own; lockstep results do not depend on wall time.
+    params = tmp_path / "loaded_machine.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    lockstep_state_timeout: 10.0\n")
     res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "--engine", "builtin", "--case", "A", "--processes",
-                          "--output", str(tmp_path), "--no-plots", "--quiet"], capture_output=True, text=True,
-                         timeout=300)
+                          "--output", str(tmp_path / "out"), "--no-plots", "--quiet", "--params-file", str(params)],
+                         capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
-    report = json.loads((tmp_path / "report.json").read_text())
+    report = json.loads((tmp_path / "out" / "report.json").read_text())
     assert report["run"]["processes"] is True
     assert _strip_run(report) == _strip_run(case_a[2])
 
