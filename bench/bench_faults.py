@@ -231,6 +231,11 @@ def run_cell(mode: str, fault: str, logdir: Path, env: dict[str, str], limits: d
                 intruder["node"].destroy_publisher(pub)
             end_of_fault = time.time_ns()
             t_left = time.monotonic()
+            # new goals: a driver whose goal ended meanwhile holds at rest, at exactly zero torque, which
+            # would tell nothing of its commands being applied again
+            obs.reach.send_goal_async(reach_goal(arm_model.ee_to_cmc([-0.1, 0.0]), duration=MOTION_S))
+            obs.grasp.send_goal_async(grasp_goal(["index_mcp", "index_pip", "index_dip", "middle_mcp"],
+                                                 [math.radians(v) for v in (10, 10, 10, 10)], duration=MOTION_S))
             def applied_again() -> bool:   # each device's latest state, 0.5 s after, with a torque
                 with obs.lock:
                     last = [obs.states[w][-1] if obs.states[w] else None for w in DRIVERS]
@@ -309,8 +314,12 @@ def _commander_results(obs: Any, mode: str, t_mono: float, t0: int, matched: dic
         t_zero = (seq[zero_i][3] - t_conflict) / 1e9 if zero_i is not None else math.nan
         t_err = (named[0][3] - t_conflict) / 1e9 if named else math.nan
         text = next((part for part in (named or errors)[0][2].split("; ") if topic in part), "") if errors else ""
+        # the names arrive with the intruder's ros_discovery_info, which its participant can send only once
+        # it has discovered the backend: about when its command writer matched (then its commands can
+        # arrive too); shown against that moment as well
+        named_after = (f"; named {(named[0][3] - t_match) / 1e9:+.3f} s from its writer's match" if named else "")
         message = (f"(seen {(t_conflict - t0) / 1e9:.3f} s after its first command, its publisher matched "
-                   f"{(t_match - t0) / 1e9:.3f} s) {text}")
+                   f"{(t_match - t0) / 1e9:.3f} s{named_after}) {text}")
         intruder_applied = sum(1 for c in seq if c[2] and all(e == INTRUDER_TORQUE[which] for e in c[2]))
         violations = intruder_applied + (0 if zero_i is None else sum(
             1 for c in seq[zero_i:] if c[3] < t_left and any(e != 0.0 for e in c[2])))

@@ -152,3 +152,13 @@ def test_state_reader_reorders_and_refuses_bad_states() -> None:
         r.read(["a", "b", "c"], [1.0, 1.0, 2.0], [])
     with pytest.raises(StateError, match="more than once"):
         r.read(["a", "b", "a", "c"], [1.0, 1.0, 2.0, 0.0], [0.0] * 4)
+
+
+def test_state_reader_efforts_are_optional() -> None:
+    r = StateReader(["a", "b", "c"])
+    names = ["c", "x", "a", "b"]
+    r.read(names, [3.0, 9.0, 1.0, 2.0], [0.0] * 4)
+    np.testing.assert_array_equal(r.efforts(names, [0.3, 0.9, 0.1, 0.2]), [0.1, 0.2, 0.3])
+    assert r.efforts(names, []) is None                              # none reported: allowed
+    assert r.efforts(names, [0.3, 0.9, 0.1]) is None                 # not one per name
+    assert r.efforts(names, [0.3, 0.9, math.nan, 0.2]) is None       # not finite: no evidence either way

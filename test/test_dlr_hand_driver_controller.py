@@ -96,13 +96,18 @@ def case_a_request() -> tuple[list[str], list[float]]:
 
 
 def run(ctrl: GraspController, plant: Plant, t_ns: int, cycles: int,
-        until: Callable[[Cycle], bool] | None = None) -> tuple[int, list[Cycle]]:
-    """Lockstep loop: state at t -> cycle -> torque held for one control period."""
+        until: Callable[[Cycle], bool] | None = None, zeroed: bool = False,
+        efforts: bool = False) -> tuple[int, list[Cycle]]:
+    """Lockstep loop: state at t -> cycle -> torque held for one control period. ``zeroed``: the
+    device applies zero torque whatever the command; ``efforts``: the states report the applied torques."""
     out = []
+    applied = None
     for _ in range(cycles):
-        c = ctrl.step(t_ns, plant.q, plant.v)
+        c = ctrl.step(t_ns, plant.q, plant.v, applied=applied)
         out.append(c)
-        plant.step(c.effort)
+        tau = np.zeros_like(c.effort) if zeroed else c.effort
+        applied = tau.copy() if efforts else None
+        plant.step(tau)
         t_ns += CYCLE_NS
         if until is not None and until(c):
             break
@@ -200,6 +205,40 @@ def test_fingers_stopped_by_the_object_are_reported_on_contact(hand: HandStructu
     pressing = min(ctrl.gains.kp[i] * D(56.0 - 40.0), ctrl.gains.tau_max[i])
     assert pressing > 0.5 * ctrl.gains.tau_max[i]
     assert after[-1].effort[i] == pytest.approx(pressing, rel=1e-6)
+
+
+def test_the_fingers_stopped_by_the_object_with_their_torque_applied_in_the_states_are_on_contact(
+        hand: HandStructure, params: dict) -> None:
+    ctrl = build_controller(hand, params)
+    plant = Plant(hand, open_posture(hand), stops={"index_pip": D(35), "middle_mcp": D(40), "middle_pip": D(40)})
+    t, _ = run(ctrl, plant, 0, 2, efforts=True)
+    start_goal(ctrl, hand, params, *case_a_request())
+    _, cycles = run(ctrl, plant, t, 1500, until=lambda c: c.outcome is not None, efforts=True)
+    o = outcome_of(cycles)
+    assert o.success and o.stopped_on_contact == ("index", "middle"), o.message
+
+
+def test_fingers_whose_torque_the_hardware_does_not_apply_have_not_stopped_on_contact(
+        hand: HandStructure, params: dict) -> None:
+    """The device holds the hand at zero torque (a second commander on its command topic, its command
+    watchdog) and its states say so (efforts 0): no object, the fingers stand still far short of their
+    targets; that is no grasp "stopped on contact" but a failed goal naming the joints."""
+    ctrl = build_controller(hand, params)
+    plant = Plant(hand, open_posture(hand))
+    t, _ = run(ctrl, plant, 0, 2, zeroed=True, efforts=True)
+    start_goal(ctrl, hand, params, *case_a_request())
+    _, cycles = run(ctrl, plant, t, 5000, until=lambda c: c.outcome is not None, zeroed=True, efforts=True)
+    o = outcome_of(cycles)
+    assert not o.success and o.status == "aborted" and o.stopped_on_contact == (), o.message
+    assert "index_mcp" in o.message, o.message
+    # states without efforts (a bridge without torque feedback): nothing tells the driver, and the same
+    # standstill is taken for contact, as the hardware contract says
+    ctrl = build_controller(hand, params)
+    plant = Plant(hand, open_posture(hand))
+    t, _ = run(ctrl, plant, 0, 2, zeroed=True)
+    start_goal(ctrl, hand, params, *case_a_request())
+    _, cycles = run(ctrl, plant, t, 5000, until=lambda c: c.outcome is not None, zeroed=True)
+    assert outcome_of(cycles).stopped_on_contact != ()
 
 
 def test_a_joint_held_short_of_the_tolerance_aborts_after_the_settle_timeout(hand: HandStructure,

@@ -197,6 +197,28 @@ def test_cylinder_stops_the_fingers_on_its_surface(ros_context: Any, spin: Any) 
     assert last.effort[i] == pytest.approx(pressing, rel=0.05)
 
 
+def test_a_hand_held_at_zero_torque_by_a_second_commander_has_not_stopped_on_contact(ros_context: Any,
+                                                                                   spin: Any) -> None:
+    """A second publisher on the hand's command topic: the backend holds the hand at zero torque and its
+    states say so (efforts 0). With no object the fingers stand still far short of the plan's angles;
+    that is no grasp "stopped on contact" (seen before: success, all four fingers on contact) but an
+    aborted goal naming the joints."""
+    sim, driver, client = start(ros_context, spin)
+    intruder = Node("intruder", context=ros_context)    # never spun: it only has to be matched
+    try:
+        intruder.create_publisher(JointState, "/dlr_hand/joint_commands", COMMAND_QOS)
+        assert wait_for(lambda: sim.arbiters["hand"].conflict, 30.0)
+        res = result_of(client.send(list(JOINT_NAMES), plan(CASE_A).joint_positions()))
+        r = res.result
+        assert res.status == 6 and not r.success and list(r.stopped_on_contact) == [], r.message  # ABORTED
+        assert "index_mcp" in r.message, r.message
+        with client.lock:
+            efforts = [s.effort for s in client.states[-20:]]
+        assert efforts and all(not any(e) for e in efforts)       # the states said: no torque applied
+    finally:
+        intruder.destroy_node()
+
+
 def test_clamping_mode_reaches_the_clamped_targets(ros_context: Any, spin: Any) -> None:
     sim, driver, client = start(ros_context, spin)
     p = plan(CASE_C)  # r = 15.8 mm: the planner's PIPs exceed the 65 deg limit (design note, erratum 10)

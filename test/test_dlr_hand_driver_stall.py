@@ -46,6 +46,19 @@ def test_a_stretch_across_a_stall_of_the_drivers_own_loop_proves_no_contact() ->
     with pytest.raises(ValueError, match="max_cycle_gap"):
         StallParams(velocity=0.05, error=0.03, time=0.1, release_error=0.0, max_cycle_gap=0.0)
 
+def test_a_finger_whose_applied_torque_is_zero_is_not_blocked() -> None:
+    """The state reports the applied efforts: zero on every actuated joint of a finger (the hardware
+    zeroed its torque) is no evidence of contact; any torque applied, or no efforts at all, is."""
+    q, qd = np.array([0.5, 0.5, 0.5, 0.5]), np.zeros(4)
+    des, target = np.array([0.7, 0.7, 0.7, 0.7]), np.array([0.8, 0.8, 0.8, 0.8])
+    det = StallDetector(FINGERS, PARAMS)
+    applied = np.array([0.0, 0.3, 0.4, 0.0])    # finger a: only its coupled joint reports torque
+    assert all(det.update(k * 2 * MS, q, qd, des, target, applied) == ("b",) * (k >= 50) for k in range(100))
+    assert not det.is_stalled("a")
+    det = StallDetector(FINGERS, PARAMS)
+    assert [det.update(k * 2 * MS, q, qd, des, target) for k in range(51)][-1] == ("a", "b")
+
+
 def test_a_finger_blocked_short_of_target_for_the_stall_time_stopped_on_contact() -> None:
     det = StallDetector(FINGERS, PARAMS)
     q = np.array([0.5, 0.5, 0.9, 0.9])

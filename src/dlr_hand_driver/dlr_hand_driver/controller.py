@@ -295,7 +295,8 @@ class GraspController:
                      np.zeros(self.structure.size, dtype=bool), outcome=outcome)
 
     # ------------------------------------------------------------------ the cycle
-    def step(self, t_ns: int, q: ArrayLike, qd: ArrayLike, stamp_ns: int | None = None) -> Cycle:
+    def step(self, t_ns: int, q: ArrayLike, qd: ArrayLike, stamp_ns: int | None = None,
+             applied: ArrayLike | None = None) -> Cycle:
         """Run one control cycle at time ``t_ns`` on a measured state.
 
         Parameters
@@ -307,6 +308,10 @@ class GraspController:
             blocked fingers on it, so a state repeated between two measurements is no evidence.
         q, qd : array_like
             Measured positions (rad) and velocities (rad/s) of every joint, structure order.
+        applied : array_like, optional
+            The torques the state reports applied (its efforts, structure order), or None: contact
+            detection takes a finger whose torque is not applied for not held back
+            (:class:`~dlr_hand_driver.stall.StallDetector`).
 
         Returns
         -------
@@ -347,7 +352,7 @@ class GraspController:
                 assert a.t0_ns is not None and a.stall is not None
                 elapsed = (t_ns - a.t0_ns) / NS
                 desired, qd_des, _ = a.motion.sample(elapsed)
-                a.stall.update(t_ns if stamp_ns is None else int(stamp_ns), q, qd, desired, a.goal.target)
+                a.stall.update(t_ns if stamp_ns is None else int(stamp_ns), q, qd, desired, a.goal.target, applied)
                 feedback = Feedback(a.token, elapsed, desired - q)
                 outcome = self._check_done(a, q, qd, t_ns, elapsed)
                 if outcome is not None:

@@ -79,6 +79,7 @@ class _Latest:
     q: Any
     qd: Any
     stamp_ns: int
+    effort: Any = None
 
 
 @dataclass
@@ -227,6 +228,7 @@ class DlrHandDriverNode(Node):
         malformed = self.safety.state(stamp, time.monotonic_ns(), None if self._sim_time() else now)
         try:
             q, qd = self._reader.read(msg.name, msg.position, msg.velocity)
+            effort = self._reader.efforts(msg.name, msg.effort)
         except StateError as exc:
             malformed = str(exc)
         if malformed is not None:   # never used: zero torque, the goal aborted, at once
@@ -239,9 +241,9 @@ class DlrHandDriverNode(Node):
             if problem is not None:
                 self._stop(f"{problem} on {self._state_topic}", stamp)
             else:
-                self._cycle(stamp, stamp, q, qd)
+                self._cycle(stamp, stamp, q, qd, effort)
         else:
-            self._latest = _Latest(q, qd, stamp)
+            self._latest = _Latest(q, qd, stamp, effort)
 
     def _on_tick(self) -> None:
         with self._lock:
@@ -259,7 +261,7 @@ class DlrHandDriverNode(Node):
         if problem is not None:
             self._stop(f"{problem} on {self._state_topic}", latest.stamp_ns)
             return
-        self._cycle(clock_ns, latest.stamp_ns, latest.q, latest.qd)
+        self._cycle(clock_ns, latest.stamp_ns, latest.q, latest.qd, latest.effort)
 
     def _on_wall_watchdog(self) -> None:
         """The supervisor's wall-clock watchdog: zero torque (again at every check) while states are silent."""
@@ -295,8 +297,8 @@ class DlrHandDriverNode(Node):
             self.get_logger().error(f"safe stop (zero torque): {reason}", throttle_duration_sec=1.0)
         self._emit(cycle, stamp_ns)
 
-    def _cycle(self, t_ns: int, stamp_ns: int, q: Any, qd: Any) -> None:
-        cycle = self.controller.step(t_ns, q, qd, stamp_ns)
+    def _cycle(self, t_ns: int, stamp_ns: int, q: Any, qd: Any, effort: Any = None) -> None:
+        cycle = self.controller.step(t_ns, q, qd, stamp_ns, effort)
         self._emit(cycle, stamp_ns, t_ns)
 
     def _emit(self, cycle: Cycle, stamp_ns: int, t_ns: int | None = None) -> None:

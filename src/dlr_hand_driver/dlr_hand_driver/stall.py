@@ -9,8 +9,13 @@ within ``release_error`` of its target (it was only slowed down). A blocked stre
 while the driver's control cycles follow one another within ``max_cycle_gap``: across a longer gap
 (the driver's own loop stalled) the hardware may have applied zero torque (its command timeout),
 so a finger that did not move proves no contact, and the stretch starts again (seen without it: a
-starved loop reported a finger "stopped on contact" 0.71 rad short, with no object). Times are
-integer nanoseconds. Pure module: numpy only.
+starved loop reported a finger "stopped on contact" 0.71 rad short, with no object). Likewise a
+finger counts as blocked only while the state says its torque is applied: when the state carries
+the applied efforts, a finger whose actuated joints all report exactly zero is not driven (the
+hardware zeroed its torque: a second commander on the command topic, the command watchdog), so
+its standing still proves no contact (seen without it: a grasp with no object "succeeded, stopped
+on contact" while the backend held the hand at zero torque). Times are integer nanoseconds. Pure
+module: numpy only.
 """
 
 from __future__ import annotations
@@ -107,7 +112,8 @@ class StallDetector:
         """Whether ``finger`` is reported as stopped on contact."""
         return self._stalled[finger]
 
-    def update(self, t_ns: int, q: ArrayLike, qd: ArrayLike, q_des: ArrayLike, q_target: ArrayLike) -> tuple[str, ...]:
+    def update(self, t_ns: int, q: ArrayLike, qd: ArrayLike, q_des: ArrayLike, q_target: ArrayLike,
+               applied: ArrayLike | None = None) -> tuple[str, ...]:
         """Account for one control cycle and return the fingers stopped on contact.
 
         Parameters
@@ -120,6 +126,9 @@ class StallDetector:
             Desired positions of the trajectory at ``t_ns`` (rad).
         q_target : array_like
             Final targets (rad).
+        applied : array_like, optional
+            The torques the hardware reports applied to every joint (the state's efforts, N m), or
+            None when the state carries none.
         """
         q = np.asarray(q, dtype=float)
         qd = np.asarray(qd, dtype=float)
@@ -129,6 +138,8 @@ class StallDetector:
         held_back = (np.abs(np.asarray(q_des, dtype=float) - q) > p.error) & (short_tgt > p.error)
         still = ~np.any(self._all & moving, axis=1)
         held = np.any(self._act & held_back, axis=1)
+        if applied is not None:   # a finger whose torque is not applied is not held back by anything
+            held &= np.any(self._act & (np.asarray(applied, dtype=float) != 0.0), axis=1)
         arrived = ~np.any(self._act & (short_tgt > p.release_error), axis=1)
         t = int(t_ns)
         if self._last_t is not None and t - self._last_t > self._gap_ns:   # the loop stalled: no evidence

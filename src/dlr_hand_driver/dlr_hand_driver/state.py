@@ -74,6 +74,14 @@ class StateReader:
                              + ", ".join(self.joint_names[i] for i in np.flatnonzero(bad)))
         return q, qd
 
+    def efforts(self, names: Sequence[str], effort: ArrayLike) -> FloatArray | None:
+        """The applied efforts in the reader's order, or None when the state carries none (or not one
+        finite value per name: efforts are optional in a hand state). Call after :meth:`read`."""
+        eff = np.asarray(effort, dtype=float).reshape(-1)
+        if eff.size != len(names) or not np.all(np.isfinite(eff)):
+            return None
+        return eff[self._indices(names)]
+
 
 class Freshness:
     """Whether the joint-state stream is alive: it arrives, and its stamps advance.
