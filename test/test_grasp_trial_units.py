@@ -200,3 +200,36 @@ def test_a_paused_controller_is_a_report_warning() -> None:
     assert report["control"]["hand"]["max_gap_ms"] == pytest.approx(202.0, abs=0.5)
     assert any("hand driver's commands paused for up to 202" in w for w in report["warnings"])
     assert "| hand |" in render_markdown(report)
+
+
+def test_a_driver_is_ready_once_it_answers_a_state_not_on_its_first_command(ros_context: object) -> None:
+    """On its timer a driver commands zero torque before its first state, stamped with its clock; the trial
+    must not send goals then (the reach was refused: "no joint state received yet"). Fed to the
+    executive's recorder callbacks directly, no DDS."""
+    from grasp_common.ros import ns_to_stamp
+    from grasp_trial.executive import TrialExecutive
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    x = TrialExecutive(load_trial(case_path("A")), load_arm(), None, simulation=False, context=ros_context)
+    try:
+        topics = {t: x._recorder_cb(t, "sensor_msgs/msg/JointState") for t in
+                  ("/manus/joint_states", "/dlr_hand/joint_states", "/manus/joint_commands", "/dlr_hand/joint_commands")}
+
+        def send(topic: str, stamp_ns: int) -> None:
+            msg = JointState()
+            msg.header.stamp = ns_to_stamp(stamp_ns)
+            topics[topic](serialize_message(msg))
+
+        send("/manus/joint_commands", 5_000)          # zero torque before any state, stamped with the clock
+        send("/dlr_hand/joint_commands", 5_001)
+        send("/manus/joint_states", 7_000)
+        send("/dlr_hand/joint_states", 7_000)
+        send("/manus/joint_commands", 7_500)          # still the driver's clock: it has not seen the state
+        assert x.have_states() and not x.drivers_commanding()
+        send("/manus/joint_commands", 7_000)          # the arm answered a state
+        assert not x.drivers_commanding()
+        send("/dlr_hand/joint_commands", 7_000)
+        assert x.drivers_commanding()
+    finally:
+        x.destroy_node()

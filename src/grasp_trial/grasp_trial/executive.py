@@ -15,6 +15,7 @@ import math
 import struct
 import sys
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -45,6 +46,10 @@ from grasp_trial.trial_config import TrialConfig
 NS = 1_000_000_000
 COMMAND_TOPICS = ("/manus/joint_commands", "/dlr_hand/joint_commands")
 """The drivers' command topics of the hardware contract (README, "Hardware topics")."""
+READY_STAMPS = 1000
+"""State stamps kept per joint stream for the readiness check (2 s of a 500 Hz stream): a driver is
+ready once one of its commands carries the stamp of a state it got (before its first state a driver
+on a timer commands zero torque stamped with its clock, which proves nothing)."""
 # Types whose serialized form starts with a builtin_interfaces/Time (a header stamp, or the clock).
 _STAMPED_TYPES = {"rosgraph_msgs/msg/Clock", "sensor_msgs/msg/JointState", "grasp_interfaces/msg/ContactArray",
                   "diagnostic_msgs/msg/DiagnosticArray"}
@@ -155,6 +160,10 @@ class TrialExecutive(Node):
         self._stream_stamps: dict[str, int] = {}
         recorded = {e.partition(":")[0] for e in self.p["record_topics"]}
         self._commands_awaited = recorded & set(COMMAND_TOPICS)
+        self._state_of_command = dict(zip(COMMAND_TOPICS, (self._arm_topic, self._hand_topic), strict=True))
+        self._state_stamps: dict[str, deque[int]] = {t: deque(maxlen=READY_STAMPS)
+                                                     for t in (self._arm_topic, self._hand_topic)}
+        self._answered: set[str] = set()   # command topics with a command stamped as a state of its device
         self._streams_awaited = self._commands_awaited | (recorded & {self._arm_topic, self._hand_topic})
         if simulation:   # the backend's contact samples too (the report counts them up to the trial's end)
             self._streams_awaited |= {e.partition(":")[0] for e in self.p["record_topics"]
@@ -239,6 +248,11 @@ class TrialExecutive(Node):
                 self._arm_raw = data
             if is_stream and stamp is not None:
                 self._stream_stamps[topic] = stamp
+                if not self._commands_awaited <= self._answered:   # until every driver answered a state
+                    if topic in self._state_stamps:
+                        self._state_stamps[topic].append(stamp)
+                    elif topic in self._state_of_command and stamp in self._state_stamps[self._state_of_command[topic]]:
+                        self._answered.add(topic)
             if self.recorder is not None:
                 if topic not in qos_known:  # before its first message: the QoS its publishers offer
                     qos_known.add(topic)
@@ -260,9 +274,10 @@ class TrialExecutive(Node):
         return {self._arm_topic, self._hand_topic} <= self._stream_stamps.keys()
 
     def drivers_commanding(self) -> bool:
-        """Whether both drivers have published a command (so both have joint states of their own:
-        with one process per node, a driver may discover the backend after the executive does)."""
-        return self._commands_awaited <= self._stream_stamps.keys()
+        """Whether both drivers have answered a joint state with a command (so both have joint states
+        of their own: with one process per node, or on hardware, a driver may discover the state
+        publisher after the executive does; see :data:`READY_STAMPS`)."""
+        return self._commands_awaited <= self._answered
 
     def recorded_through(self, t_ns: int) -> bool:
         """Whether every recorded joint stream (states, commands; in simulation the contact samples)
