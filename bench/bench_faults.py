@@ -163,10 +163,12 @@ def run_cell(mode: str, fault: str, logdir: Path, env: dict[str, str], limits: d
             return all(c and any(e != 0.0 for e in c[0][2]) for c in latest)
         # the goals, again if a loaded machine aborted them before they moved (a stalled real-time
         # backend trips the 0.2 s watchdog now and then): the fault must land mid-motion
-        for _attempt in range(MOTION_ATTEMPTS):
-            obs.reach.send_goal_async(reach_goal(arm_model.ee_to_cmc([-0.1, -0.1]), duration=MOTION_S))
+        def send_goals(ee: list[float], hand_deg: tuple[float, ...]) -> None:   # a reach and a grasp
+            obs.reach.send_goal_async(reach_goal(arm_model.ee_to_cmc(ee), duration=MOTION_S))
             obs.grasp.send_goal_async(grasp_goal(["index_mcp", "index_pip", "index_dip", "middle_mcp"],
-                                                 [math.radians(v) for v in (50, 40, 40, 45)], duration=MOTION_S))
+                                                 [math.radians(v) for v in hand_deg], duration=MOTION_S))
+        for _attempt in range(MOTION_ATTEMPTS):
+            send_goals([-0.1, -0.1], (50, 40, 40, 45))
             if spin_until(moving, MOTION_WAIT_S):
                 break
         else:
@@ -233,9 +235,7 @@ def run_cell(mode: str, fault: str, logdir: Path, env: dict[str, str], limits: d
             t_left = time.monotonic()
             # new goals: a driver whose goal ended meanwhile holds at rest, at exactly zero torque, which
             # would tell nothing of its commands being applied again
-            obs.reach.send_goal_async(reach_goal(arm_model.ee_to_cmc([-0.1, 0.0]), duration=MOTION_S))
-            obs.grasp.send_goal_async(grasp_goal(["index_mcp", "index_pip", "index_dip", "middle_mcp"],
-                                                 [math.radians(v) for v in (10, 10, 10, 10)], duration=MOTION_S))
+            send_goals([-0.1, 0.0], (10, 10, 10, 10))
             def applied_again() -> bool:   # each device's latest state, 0.5 s after, with a torque
                 with obs.lock:
                     last = [obs.states[w][-1] if obs.states[w] else None for w in DRIVERS]
