@@ -132,3 +132,13 @@ def test_freshness_arrival_frozen_stamp_and_lag() -> None:
     # a clock that went backwards (restarted backend)
     assert f.received(2 * MS, 1_210 * MS) is True
     assert f.age_s(1_260 * MS) == pytest.approx(0.05)
+
+
+def test_freshness_of_a_state_that_came_before_the_sim_clock_started() -> None:
+    """On sim time a driver reads 0 until its first /clock; a state arriving then is not stale once
+    the clock jumps to the backend's 42 s (it was a false 'no joint state for 42 s' stop at start-up)."""
+    f = Freshness(100 * MS)
+    f.received(41_990 * MS, 0)
+    assert f.problem(42_000 * MS, clock_ns=42_000 * MS) is None
+    assert f.problem(42_090 * MS, clock_ns=42_000 * MS) is None
+    assert "no joint state for 0.150 s" in (f.problem(42_150 * MS) or "")   # then watched as any stream

@@ -24,7 +24,8 @@ from grasp_common.hand_model import JOINT_NAMES
 from grasp_common.ros import STATE_QOS, ns_to_stamp
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from support.driver_rig import DRIVERS, Observer, grasp_goal, reach_goal, start_backend, start_driver
+from support.driver_rig import DRIVERS, Observer, grasp_goal, reach_goal, start_driver
+from support.driver_rig import start_backend as rig_backend
 from support.waiting import wait_for, wait_future
 
 ARM = load_arm()
@@ -34,6 +35,20 @@ ERROR = 2
 ABORTED = 6
 KILL_MOTION_S = 20.0   # s of sim time (a driver on sim time stops its clock with the backend)
 HAND_CLOSE = (["index_mcp", "index_pip", "index_dip", "middle_mcp"], [math.radians(v) for v in (50, 40, 40, 45)])
+
+
+#: The rig's loops at 250 Hz (the backend's states and the drivers' timers) and the drivers' diagnostics at
+#: 10 Hz: these tests are about what a fault or an exit does, not about the loop's rate (the 500 Hz loops
+#: have tests and benches of their own). Half the CPU of 500 Hz loops, beside the suite's other worker,
+#: and a driver's first OK diagnostic within 0.1 s of its first state.
+LOOP_HZ = 250
+BACKEND_RATES = {"lockstep": [f"state_rate:={LOOP_HZ}"],
+                 "realtime": [f"arm_state_rate:={LOOP_HZ}", f"hand_state_rate:={LOOP_HZ}"]}
+DRIVER_RATES = [f"control_rate:={float(LOOP_HZ)}", "diagnostics_rate:=10.0"]
+
+
+def start_backend(node_process: Any, mode: str) -> Any:
+    return rig_backend(node_process, mode, BACKEND_RATES["lockstep" if mode == "lockstep" else "realtime"])
 
 
 def zero(cmd: tuple[float, list[str], list[float], int] | None) -> bool:
@@ -70,8 +85,8 @@ def drivers(node_process: Any, mode: str) -> tuple[Any, Any]:
     of 10-18 on the 2 shared cores the backend in real time stalled for 0.27 s, and the hand's loop,
     delayed, overshot by 39 deg (tracking supervision is tested in test_driver_tracking.py)."""
     if mode == "lockstep":
-        return start_driver(node_process, "arm", mode), start_driver(node_process, "hand", mode)
-    loose = ["state_timeout:=1.0", "max_saturation_time:=10.0"]
+        return start_driver(node_process, "arm", mode, DRIVER_RATES), start_driver(node_process, "hand", mode, DRIVER_RATES)
+    loose = [*DRIVER_RATES, "state_timeout:=1.0", "max_saturation_time:=10.0"]
     return (start_driver(node_process, "arm", mode, [*loose, "path_tolerance:=0.5"]),
             start_driver(node_process, "hand", mode, [*loose, "path_tolerance:=3.14"]))
 
@@ -241,7 +256,7 @@ def test_a_driver_restarted_after_sigkill_commands_before_its_dead_predecessor_t
     backend = start_backend(node_process, "realtime")
     obs = Observer(ros_context, backend=True)
     spin(obs)
-    loose = ["state_timeout:=1.0", "max_saturation_time:=10.0", "path_tolerance:=0.5"]   # see drivers()
+    loose = [*DRIVER_RATES, "state_timeout:=1.0", "max_saturation_time:=10.0", "path_tolerance:=0.5"]   # see drivers()
     first = start_driver(node_process, "arm", "wall", loose)
     assert obs.reach.wait_for_server(timeout_sec=60.0), first.output()[-1500:]
     assert wait_for(lambda: obs.commands_since("arm", 0.0), 60.0)

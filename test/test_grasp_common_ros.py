@@ -47,6 +47,51 @@ def test_a_node_serves_on_every_executor_and_stops_on_sigint(kind: str, node_pro
         client_node.destroy_node()
 
 
+_STUCK_NODE = """
+import sys, time
+import grasp_common.ros as ros
+from rclpy.node import Node
+
+class Stuck(Node):
+    def __init__(self, context):
+        super().__init__("stuck_at_exit", context=context)
+        self.said = False
+        self.create_timer(0.01, self.say)
+
+    def say(self):
+        if not self.said:
+            print("spinning", flush=True)
+            self.said = True
+
+    def on_shutdown(self):
+        print("on_shutdown entered", flush=True)
+        while True:   # a teardown that never ends (busy, holding the GIL between bytecodes)
+            pass
+
+ros.EXIT_DEADLINE_S = float(sys.argv[1])
+sys.exit(ros.run_node(Stuck, ["stuck"]))
+"""
+
+
+def test_a_stuck_shutdown_ends_the_process_with_its_stacks_not_a_hang(ros_env: dict[str, str]) -> None:
+    """A node whose teardown never returns still exits, status 1, EXIT_DEADLINE_S after its spin
+    loop ended, with the stack of the stuck call in its output (the log says where it hung)."""
+    proc = subprocess.Popen([sys.executable, "-c", _STUCK_NODE, "0.5"], env=ros_env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        assert proc.stdout is not None
+        assert proc.stdout.readline().strip() == "spinning"
+        os.killpg(proc.pid, signal.SIGTERM)
+        out, _ = proc.communicate(timeout=60.0)   # not a hang: bounded by the deadline (0.5 s here)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 1, out
+    assert "on_shutdown entered" in out
+    assert "Timeout (0:00:00.500000)!" in out and "in on_shutdown" in out, out
+
+
 def test_make_executor_refuses_unknown_kinds(ros_context: object) -> None:
     with pytest.raises(ValueError, match="unknown executor"):
         make_executor("fast", ros_context)  # type: ignore[arg-type]

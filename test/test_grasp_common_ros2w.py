@@ -263,17 +263,17 @@ def test_bad_input_one_line_and_non_zero(graph: None) -> None:
     assert "field 'object_pose.pose.position.x'" in failed(
         *svc, "grasp_interfaces/srv/PlanGrasp", "{object_pose: {pose: {position: {x: [1]}}}}")
     assert "not valid YAML" in failed(*svc, "grasp_interfaces/srv/PlanGrasp", "{radius: [")
-    assert "service /nope not available within 1 s" in failed("service", "call", "/nope",
-                                                               "grasp_interfaces/srv/PlanGrasp", "--timeout", "1")
-    assert "topic /nope not found within 1 s" in failed("topic", "echo", "/nope", "--timeout", "1")
-    assert "no message on /nope2 within 1 s" in failed("topic", "echo", "/nope2", "std_msgs/msg/String",
-                                                       "--timeout", "1")
-    assert "node /nope did not answer" in failed("param", "get", "/nope", "x", "--timeout", "1")
-    assert "node /nope not found" in failed("node", "info", "/nope", "--timeout", "1")
+    assert "service /nope not available within 0.3 s" in failed("service", "call", "/nope",
+                                                               "grasp_interfaces/srv/PlanGrasp", "--timeout", "0.3")
+    assert "topic /nope not found within 0.3 s" in failed("topic", "echo", "/nope", "--timeout", "0.3")
+    assert "no message on /nope2 within 0.3 s" in failed("topic", "echo", "/nope2", "std_msgs/msg/String",
+                                                       "--timeout", "0.3")
+    assert "node /nope did not answer" in failed("param", "get", "/nope", "x", "--timeout", "0.3")
+    assert "node /nope not found" in failed("node", "info", "/nope", "--timeout", "0.3")
     assert "parameter 'no_such' is not set" in failed("param", "get", "/grasp_planner", "no_such",
                                                       "--timeout", str(LONG))
     assert "action server /nope not available" in failed("action", "send_goal", "/nope",
-                                                          "grasp_interfaces/action/Reach", "{}", "--timeout", "1")
+                                                          "grasp_interfaces/action/Reach", "{}", "--timeout", "0.3")
     assert "is a srv type" in failed("action", "send_goal", "/echo/Reach", "grasp_interfaces/srv/PlanGrasp", "{}")
     assert "has no field 'nope'" in failed("topic", "echo", STREAM, "--field", "nope", "--timeout", str(LONG))
     assert "must be a number of seconds" in failed("topic", "echo", STREAM, "--timeout", "-1", code=2)

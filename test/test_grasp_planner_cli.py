@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import math
 import os
+import subprocess
 import threading
 from collections.abc import Iterator
 from pathlib import Path
@@ -51,6 +54,15 @@ def node(context: Any, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Pla
         client.close()
         code = proc.stop()
         assert code == 0, f"node exited with {code}:\n{proc.output()}"
+
+
+def run_main(*args: str) -> subprocess.CompletedProcess[str]:
+    """``grasp-plan``'s ``main`` in this process: the same code as the console script without an
+    interpreter's start-up (each test still runs the console script itself at least once)."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = cli.main(list(args))
+    return subprocess.CompletedProcess(["grasp-plan", *args], code, out.getvalue(), err.getvalue())
 
 
 def json_of(out: str) -> dict[str, Any]:
@@ -102,7 +114,7 @@ CASES = [
 def test_local_and_service_agree_to_the_last_digit(node: PlannerProcess, capsys: pytest.CaptureFixture[str]) -> None:
     local_process = run_cli(*CASES[0], "--json", "--local")
     for k, args in enumerate(CASES):
-        service = run_cli(*args, "--json")
+        service = run_cli(*args, "--json") if k == 0 else run_main(*args, "--json")
         assert service.returncode in (0, 1), service.stderr
         code = cli.main([*args, "--json", "--local"])
         local = capsys.readouterr().out
@@ -117,7 +129,7 @@ def test_local_and_service_agree_to_the_last_digit(node: PlannerProcess, capsys:
 def test_exit_status_and_messages(node: PlannerProcess, capsys: pytest.CaptureFixture[str]) -> None:
     refused = run_cli("--radius", "-0.01", "--position", *map(str, CASE_A_CENTER))
     assert refused.returncode == 1 and "radius must be > 0" in refused.stdout
-    far = run_cli("--radius", "0.02", "--position", "-0.6", "-0.257", "0", "--json")
+    far = run_main("--radius", "0.02", "--position", "-0.6", "-0.257", "0", "--json")
     assert far.returncode == 1 and "out of reach by" in json_of(far.stdout)["message"]
     nobody = run_cli(*CASE_A, "--service", "/nobody/plan_grasp", "--timeout", "0.5", "--json")
     assert nobody.returncode == 3
@@ -147,11 +159,11 @@ def test_human_output(node: PlannerProcess) -> None:
 
 
 def test_concurrent_clients_each_get_their_own_answer(node: PlannerProcess, context: Any) -> None:
-    """8 clients at once, 50 requests each, alternating objects: none is lost and every response is
+    """8 clients at once, 25 requests each, alternating objects: none is lost and every response is
     its own request's plan. Each answer carries its grasp quality (a 6-D convex hull, ~20 ms), so
     1,600 full plans would take minutes on 2 cores; that 8 x 200 requests sent at once lose none is
     test_grasp_planner_safety's flood (requests the planner refuses at once: the queue is under test)."""
-    n_clients, n_requests = 8, 50
+    n_clients, n_requests = 8, 25
     radii = (0.015, 0.02, 0.025, 0.03)
 
     def obj(k: int, i: int) -> tuple[tuple[float, float, float], float]:
@@ -198,8 +210,6 @@ def test_concurrent_clients_each_get_their_own_answer(node: PlannerProcess, cont
 
 
 def test_node_help_and_bad_parameters(tmp_path: Path) -> None:
-    import subprocess
-
     from support.planner_ros import BIN
     from support.processes import ros_environment
 
@@ -214,7 +224,7 @@ def test_node_help_and_bad_parameters(tmp_path: Path) -> None:
 def test_coupled_json_local_and_service_agree(node: PlannerProcess) -> None:
     args = [*CASE_A, "--formulation", "coupled", "--mu", "0.4", "--json"]
     served = json_of(run_cli(*args).stdout)
-    local = json_of(run_cli(*args, "--local").stdout)
+    local = json_of(run_main(*args, "--local").stdout)
     for d in (served, local):
         d.pop("solve_time_s")
     assert served == local
@@ -231,7 +241,7 @@ def test_coupled_json_local_and_service_agree(node: PlannerProcess) -> None:
     q = d["quality"]
     assert q["mu"] == 0.4 and q["torque_scale_m"] == CASE_A_RADIUS and q["force_closure"] is True
     assert q["epsilon"] > 0.0 and q["volume"] > 0.0
-    paper = json_of(run_cli(*CASE_A, "--json", "--local").stdout)
+    paper = json_of(run_main(*CASE_A, "--json", "--local").stdout)
     assert paper["formulation"] == "paper" and paper["feasible"] is False  # its fingertips overlap the object
     assert min(paper["fingers"]["index"]["link_clearance_m"]) < -0.005
 
@@ -239,7 +249,7 @@ def test_coupled_json_local_and_service_agree(node: PlannerProcess) -> None:
 @pytest.mark.parametrize("extra, message", [(["--mu", "-0.5"], "mu"), (["--mu", "nan"], "mu")])
 def test_bad_mu_is_refused_by_the_planner(node: PlannerProcess, extra: list[str], message: str) -> None:
     for where in ([], ["--local"]):
-        res = run_cli(*CASE_A, *extra, "--json", *where)
+        res = (run_cli if extra[-1] == "nan" and not where else run_main)(*CASE_A, *extra, "--json", *where)
         assert res.returncode == 1, res.stderr
         d = json_of(res.stdout)
         assert d["success"] is False and message in d["message"]

@@ -38,8 +38,8 @@ def ros_args(params: list[str]) -> list[str]:
     return out
 
 
-def start_backend(node_process: Any, mode: str) -> Any:
-    return node_process("sim_backend_node", *ros_args([*MODES[mode][0], "object.present:=false"]))
+def start_backend(node_process: Any, mode: str, extra: list[str] | None = None) -> Any:
+    return node_process("sim_backend_node", *ros_args([*MODES[mode][0], "object.present:=false", *(extra or [])]))
 
 
 def start_driver(node_process: Any, which: str, mode: str, extra: list[str] | None = None) -> Any:

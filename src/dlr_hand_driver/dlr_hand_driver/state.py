@@ -120,9 +120,16 @@ class Freshness:
         return math.inf if self.received_ns is None else (now_ns - self.received_ns) / 1e9
 
     def problem(self, now_ns: int, clock_ns: int | None = None) -> str | None:
-        """Why the stream is stale at ``now_ns``, or None (also None before the first state)."""
+        """Why the stream is stale at ``now_ns``, or None (also None before the first state).
+
+        A state that arrived at time 0 came before a simulated clock started (a node on sim time
+        reads 0 until its first ``/clock``): it counts as arrived when the clock started, the first
+        ``now_ns`` after it, not as tens of seconds old once ``/clock`` jumps to the backend's time.
+        """
         if self.received_ns is None or self.advanced_ns is None or self.stamp_ns is None:
             return None
+        if self.received_ns == 0 and now_ns > 0:
+            self.received_ns = self.advanced_ns = int(now_ns)
         t = self.timeout_ns / 1e9
         age = now_ns - self.received_ns
         if age > self.timeout_ns:

@@ -16,6 +16,10 @@ from typing import Any
 
 import yaml
 
+SAFE_LOADER: type[yaml.SafeLoader] = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+"""PyYAML's safe loader, libyaml's C implementation where PyYAML has it (the same documents, about
+10x faster than the pure-Python one: every node parses its YAML files at start-up)."""
+
 
 class ConfigError(ValueError):
     """A configuration file is missing, unreadable or invalid; the message names the field."""
@@ -63,7 +67,7 @@ def load_yaml(path: str | os.PathLike[str]) -> dict[str, Any]:
     p = resolve(path)
     try:
         with open(p, encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
+            data = yaml.load(fh, Loader=SAFE_LOADER)
     except FileNotFoundError:
         raise ConfigError(f"config file not found: {p}") from None
     except yaml.YAMLError as exc:

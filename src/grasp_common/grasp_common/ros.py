@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import faulthandler
 import os
 import signal
 import sys
@@ -291,6 +292,13 @@ EXECUTORS = ("events", "single", "multi")
 EXECUTOR_ENV = "GRASP_EXECUTOR"
 """Environment variable with the default ``--executor`` of every node entry point."""
 DEFAULT_EXECUTOR = "events"
+EXIT_DEADLINE_S = 10.0
+"""Wall seconds a node process may take from the end of its spin loop to its exit (the node's
+``on_shutdown``, which waits at most its ``shutdown_ack_timeout``, the teardown and the interpreter's
+exit). Past it the process prints every thread's stack and exits with status 1 (``faulthandler``'s
+watchdog, a C thread that needs no GIL): a stuck teardown never leaves a hung process. A driver has
+published its zero-torque command by then, or it stops commanding, and the device's command watchdog
+(``command_timeout``, the hardware contract) gives zero torque."""
 
 
 def make_executor(kind: str, context: Context) -> Any:
@@ -349,7 +357,9 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None, *,
 
     On SIGINT, SIGTERM or an exception out of a callback (exit code 1, one line on stderr) the
     node's ``on_shutdown()``, when it has one, runs while the context is still valid (the drivers
-    publish their zero-torque command there), then the node is destroyed.
+    publish their zero-torque command there), then the node is destroyed. From the end of the spin
+    loop the process has :data:`EXIT_DEADLINE_S` to exit, else it dumps its stacks and exits with
+    status 1: run it in a process of its own (a node's console script), never inside another program.
 
     The command line is ``NAME [-h] [--executor events|single|multi] [--ros-args ...]``; the
     executor defaults to ``$GRASP_EXECUTOR``, else ``events`` (rclpy's EventsExecutor: a driver's
@@ -409,6 +419,8 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None, *,
         print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
         code = 1
     finally:
+        # bounded from here on, through the interpreter's exit (a process of its own: see EXIT_DEADLINE_S)
+        faulthandler.dump_traceback_later(EXIT_DEADLINE_S, exit=True)
         if node is not None and hasattr(node, "on_shutdown"):
             try:
                 node.on_shutdown()

@@ -480,6 +480,11 @@ def _d_range(hand: HandModel, n: int) -> tuple[Array, Array]:
     return np.full(n, lo), np.full(n, hi)
 
 
+#: Resolution (m) of :func:`max_radius`'s bisection: 30 halvings of its 1 m bracket (the last digit its
+#: refusals print is 0.1 mm; a node computes it at start-up, so it is kept to the steps needed).
+_MAX_RADIUS_XTOL = 1e-9
+
+
 @lru_cache(maxsize=16)
 def max_radius(hand: HandModel) -> float:
     """The largest cylinder radius the hand can wrap (m).
@@ -501,7 +506,7 @@ def max_radius(hand: HandModel) -> float:
     lo, hi = 1e-6, 1.0
     if reach(hi) >= 0.0:
         return hi
-    for _ in range(60):
+    while hi - lo > _MAX_RADIUS_XTOL:
         mid = 0.5 * (lo + hi)
         if reach(mid) >= 0.0:
             lo = mid

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from grasp_common.config import ConfigError, flatten
+from grasp_common.config import SAFE_LOADER, ConfigError, flatten
 
 ALL_NODES = ("/**", "/*", "**")
 """Parameter-file sections that apply to every node."""
@@ -81,7 +81,7 @@ def read_params_file(path: str | os.PathLike[str]) -> list[Assignment]:
     """The assignments of a ROS parameter file; :class:`ConfigError` when it is missing or not one."""
     p = Path(path)
     try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
+        data = yaml.load(p.read_text(encoding="utf-8"), Loader=SAFE_LOADER)
     except FileNotFoundError:
         raise ConfigError(f"--params-file {p}: no such file") from None
     except (OSError, UnicodeDecodeError) as exc:
