@@ -68,9 +68,19 @@ def up(obs: Observer, procs: list[Any], since: float = 0.0) -> None:
 
 
 def send_both(obs: Observer, reach_to: tuple[float, ...], hand_to: tuple[list[str], list[float]],
-              duration: float = 2.0) -> tuple[Any, Any]:
-    reach = wait_future(obs.reach.send_goal_async(reach_goal(reach_to, duration)), 30.0)
-    grasp = wait_future(obs.grasp.send_goal_async(grasp_goal(*hand_to, duration)), 30.0)
+              duration: float = 2.0, resend: bool = False) -> tuple[Any, Any]:
+    """Both goals, accepted. With ``resend``, a goal unanswered for 10 s is sent again (3 times at
+    most): a driver just started may take the request before its response writer has matched this
+    client's reader, and the response is lost (seen once under load). Only for tests that do not
+    read the results: a goal whose response was lost runs, and the one sent again is refused."""
+    def send(client: Any, goal: Any) -> Any:
+        for _ in range(3 if resend else 1):
+            sent = client.send_goal_async(goal)
+            if wait_for(sent.done, 10.0 if resend else 30.0):
+                return sent.result()
+        raise TimeoutError("a goal was not answered")
+    reach = send(obs.reach, reach_goal(reach_to, duration))
+    grasp = send(obs.grasp, grasp_goal(*hand_to, duration))
     assert reach.accepted and grasp.accepted
     return reach, grasp
 
@@ -222,7 +232,7 @@ def test_zero_torque_is_the_last_command_on_every_exit(ros_context: Any, spin: A
         t_start = time.monotonic()
         procs = dict(zip(DRIVERS, drivers(node_process, "realtime"), strict=True))
         up(obs, [backend, *procs.values()], since=t_start)
-        send_both(obs, targets[round_ % 2], hand_targets[round_ % 2])
+        send_both(obs, targets[round_ % 2], hand_targets[round_ % 2], resend=True)
         time.sleep(rng.uniform(0.0, 1.5))   # the random phase: start-up of the motion to its middle
         sig = (signal.SIGINT, signal.SIGTERM)[rng.randrange(2)]
         for p in procs.values():
