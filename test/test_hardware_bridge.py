@@ -121,10 +121,15 @@ def test_a_hardware_trial_against_the_reference_bridge(node_process: Any, tmp_pa
     # relative to the reach's start (when the first feedback comes is wall time: no bound on it here)
     assert 0.0 <= tr["t"][0] < tr["t"][-1] < 600.0
     start, target = data.events["reach_result"]["start_position"], data.events["reach_goal"]["target"]
-    assert math.dist(tr["desired"][0], start[:2]) < 1e-3 and math.dist(tr["desired"][-1], target[:2]) < 1e-6
-    # the quintic's speed over the 2 s reach at every recorded sample (30 L/T tau^2 (1 - tau)^2): exact at
-    # each sample, so a stalled recording (a gap of 1.1 s seen on a busy machine) cannot hide or fake it
+    # the quintic's position and speed over the 2 s reach at every recorded sample (s = 10 tau^3 - 15 tau^4
+    # + 6 tau^5 of the way from the driver's start; speed 30 L/T tau^2 (1 - tau)^2): exact at each sample,
+    # so a stalled recording (a gap of 1.1 s seen on a busy machine; once the first state after the reach's
+    # start came 0.3 s late, the line 4.4 mm along) cannot hide or fake it
     length, tau = math.dist(start[:2], target[:2]), np.clip(tr["t"] / 2.0, 0.0, 1.0)
+    along = 10.0 * tau**3 - 15.0 * tau**4 + 6.0 * tau**5
+    line = np.asarray(start[:2]) + along[:, None] * (np.asarray(target[:2]) - np.asarray(start[:2]))
+    assert np.allclose(tr["desired"], line, rtol=0.0, atol=1e-9)
+    assert math.dist(tr["desired"][-1], target[:2]) < 1e-6
     assert np.allclose(tr["desired_speed"], 30.0 * length / 2.0 * tau**2 * (1.0 - tau) ** 2, rtol=0.0, atol=1e-9)
     assert (tau > 0.25).any() and (tau < 0.75).any()
     assert max(tr["driver_error"]) <= report["arm"]["max_tracking_error_mm"] / 1e3 + 1e-12
