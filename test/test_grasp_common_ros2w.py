@@ -6,8 +6,6 @@ interface tests (actions with feedback) and, in this process, a JointState strea
 
 from __future__ import annotations
 
-import contextlib
-import io
 import math
 import re
 import shlex
@@ -24,7 +22,7 @@ from grasp_common.ros2w import main as ros2w_main
 from grasp_planner.conversions import make_request
 from support.fill import fill, seed_of
 from support.planner_ros import CASE_A_CENTER, CASE_A_RADIUS, PlanClient, PlannerProcess
-from support.processes import NodeProcess, ros_environment
+from support.processes import NodeProcess, ros_environment, run_main
 from support.waiting import wait_for
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -41,10 +39,7 @@ def ros2w(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str
 
 def run(*args: str) -> subprocess.CompletedProcess[str]:
     """``ros2w.main`` in this process (no interpreter start-up: the same code, a faster test)."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = ros2w_main(list(args))
-    return subprocess.CompletedProcess(["ros2w", *args], code, out.getvalue(), err.getvalue())
+    return run_main(ros2w_main, "ros2w", args)
 
 
 def ok(*args: str) -> str:

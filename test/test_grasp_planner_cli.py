@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import math
 import os
@@ -20,6 +18,7 @@ from grasp_planner.conversions import make_request
 from grasp_planner.planner import plan_grasp
 from grasp_planner.settings import load_planner_config
 from support.planner_ros import CASE_A_CENTER, CASE_A_RADIUS, PlanClient, PlannerProcess, run_cli
+from support.processes import run_main as in_process
 
 from grasp_planner import cli
 
@@ -57,12 +56,9 @@ def node(context: Any, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Pla
 
 
 def run_main(*args: str) -> subprocess.CompletedProcess[str]:
-    """``grasp-plan``'s ``main`` in this process: the same code as the console script without an
-    interpreter's start-up (each test still runs the console script itself at least once)."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = cli.main(list(args))
-    return subprocess.CompletedProcess(["grasp-plan", *args], code, out.getvalue(), err.getvalue())
+    """``grasp-plan``'s ``main`` in this process (each test still runs the console script itself at
+    least once)."""
+    return in_process(cli.main, "grasp-plan", args)
 
 
 def json_of(out: str) -> dict[str, Any]:

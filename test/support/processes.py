@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import io
 import os
 import shutil
 import subprocess
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -13,6 +16,15 @@ from grasp_common.isolation import loopback
 from grasp_common.processes import stop_process
 
 ROOT = Path(__file__).resolve().parents[2]
+
+
+def run_main(main: Callable[[list[str]], int], prog: str, args: Sequence[str]) -> subprocess.CompletedProcess[str]:
+    """A command's ``main`` in this process, its output captured as a subprocess's would be: the same
+    code as the console script ``prog`` without an interpreter's start-up (a faster test)."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(list(args))
+    return subprocess.CompletedProcess([prog, *args], code, out.getvalue(), err.getvalue())
 
 
 def ros_environment() -> dict[str, str]:
