@@ -88,9 +88,10 @@ def result_of(handle: Any, timeout: float = 60.0) -> Any:
 
 
 def start(ros_context: Any, spin: Any, executor_cls: Any = None, object_present: bool = False,
-          **driver_params: Any) -> tuple[SimBackendNode, DlrHandDriverNode, Client]:
+          paused: bool = False, **driver_params: Any) -> tuple[SimBackendNode, DlrHandDriverNode, Client]:
     sim = SimBackendNode(context=ros_context, parameter_overrides=[
-        Parameter("lockstep_wait_for", value=["hand"]), Parameter("object.present", value=object_present)])
+        Parameter("lockstep_wait_for", value=["hand"]), Parameter("object.present", value=object_present),
+        Parameter("paused", value=paused)])
     overrides = {"trigger": "state", "use_sim_time": True, **driver_params}
     driver = DlrHandDriverNode(context=ros_context,
                                parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()])
@@ -242,12 +243,16 @@ def test_lockstep_runs_are_deterministic(ros_context: Any, spin: Any) -> None:
     runs = []
     p = plan(CASE_A)
     for _ in range(2):
-        sim, driver, client = start(ros_context, spin)
+        # the backend starts paused at sim time 0 (as a trial's): the goal is placed before time runs,
+        # so its start does not depend on when it arrives
+        sim, driver, client = start(ros_context, spin, paused=True)
         goal = Grasp.Goal()
         goal.target.name = list(JOINT_NAMES)
         goal.target.position = p.joint_positions()
-        goal.start_time.sec = 2  # sim time 2 s: independent of when the goal arrives
+        goal.start_time.nanosec = 200_000_000  # sim time 0.2 s
         handle = wait_future(client.grasp.send_goal_async(goal), 10.0)
+        assert handle.accepted and sim.sim.time_ns == 0
+        assert all(r.successful for r in sim.set_parameters([Parameter("paused", value=False)]))
         r = result_of(handle).result
         assert r.success, r.message
         runs.append((r.elapsed, list(r.final_position), list(r.final_error)))

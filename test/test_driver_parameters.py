@@ -43,13 +43,15 @@ def test_runtime_changes_take_effect_or_are_refused_with_the_reason(
     names = sorted({n for n, *_ in REFUSED[which]} | {n for n, _ in ACCEPTED[which]})
     # the first call is sent again when unanswered (idempotent): right after start-up the driver's response
     # writer may not have discovered this client's reader yet, and Fast DDS drops the response (seen in CI-like runs)
-    before = None
-    for _ in range(3):
-        first = client.get_parameters(names)
-        if wait_for(first.done, 20.0):
-            before = first.result().values
+    # (an answered call comes within milliseconds; a lost one never: sent again every 2 s, for 60 s at most)
+    sent: list[Any] = []
+    for _ in range(30):
+        sent.append(client.get_parameters(names))
+        if wait_for(lambda: any(f.done() for f in sent), 2.0):
             break
-    assert before is not None, driver.output()[-2000:]
+    done = [f for f in sent if f.done()]
+    assert done, driver.output()[-2000:]
+    before = done[0].result().values
     for name, value, words in REFUSED[which]:
         res = wait_future(client.set_parameters([Parameter(name, value=value)]), 30.0).results[0]
         assert not res.successful, (name, value)

@@ -2,8 +2,8 @@
 
 The builtin simulation engine (passed explicitly: the trial's default is MuJoCo) with the trial's default gains: every finger joint
 within 1 deg of its plan for cases A, B and C; with the hand's kp halved or doubled, within 2 deg
-for each case too (the plan, not the gains, decides the grasp). The paper formulation's trial says its hand stopped
-short of the plan.
+for each case too (the plan, not the gains, decides the grasp). (The paper formulation's trial, which says its hand
+stopped short of the plan, is test_grasp_trial_e2e.py's case A.)
 """
 
 from __future__ import annotations
@@ -57,16 +57,3 @@ def test_coupled_grasp_does_not_depend_on_the_gains(case: str, factor: float, tm
         args += ["-p", f"dlr_hand_driver:gains.{joint}.kp:={kp * factor}"]
     report = _trial(tmp_path, case, *args)
     assert report["grasp"]["largest_difference_deg"] <= 2.0, report["grasp"]
-
-
-def test_paper_formulation_stops_short_and_says_so(tmp_path: Path) -> None:
-    code = main(["--engine", "builtin", "--case", "A", "--formulation", "paper", "--output", str(tmp_path), "--quiet", "--no-plots"])
-    report = json.loads((tmp_path / "report.json").read_text())
-    assert code == 0, report.get("message")
-    g = report["grasp"]
-    assert g["formulation"] == "paper" and g["feasible"] is False
-    assert g["status"] == "stopped short of the plan" and g["largest_difference_deg"] > 2.0
-    warning = next(w for w in report["warnings"] if "short of its plan" in w)
-    assert "index_mcp" in warning and "deg" in warning
-    assert "distal" not in " ".join(g["planned_contacts"])  # the paper's distal links overlap the object
-    assert any(c.endswith("_distal") for c in g["reached_contacts"])  # ... and are what the fingers stop on

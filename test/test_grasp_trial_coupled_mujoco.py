@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -34,9 +35,22 @@ def _trial(out: Path, case: str, *extra: str) -> dict[str, Any]:
     return report
 
 
+@pytest.fixture(scope="module")
+def default_gains(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str], dict[str, Any]]:
+    """The report of each case's trial with the default gains, run once per module (two tests read case A's)."""
+    base = tmp_path_factory.mktemp("coupled_mujoco")
+    reports: dict[str, dict[str, Any]] = {}
+
+    def run(case: str) -> dict[str, Any]:
+        if case not in reports:
+            reports[case] = _trial(base / case, case)
+        return reports[case]
+    return run
+
+
 @pytest.mark.parametrize("case", ["A", "B", "C"])
-def test_coupled_grasp_on_mujoco_is_reached_as_planned(case: str, tmp_path: Path) -> None:
-    g = _trial(tmp_path, case)["grasp"]
+def test_coupled_grasp_on_mujoco_is_reached_as_planned(case: str, default_gains: Callable[[str], dict[str, Any]]) -> None:
+    g = default_gains(case)["grasp"]
     assert g["formulation"] == "coupled" and g["feasible"] is True
     assert g["largest_difference_deg"] <= 1.0, g
     assert g["status"] == "reached as planned"
@@ -52,6 +66,11 @@ def test_coupled_grasp_on_mujoco_does_not_depend_on_the_gains(factor: float, tmp
         args += ["-p", f"dlr_hand_driver:gains.{joint}.kp:={float(HAND_DRIVER[f'gains.{joint}.kp']) * factor}"]
     g = _trial(tmp_path, "A", *args)["grasp"]
     assert g["largest_difference_deg"] <= 2.0, g
+
+
+def test_no_hold_skips_the_phase(default_gains: Callable[[str], dict[str, Any]]) -> None:
+    report = default_gains("A")   # run with --no-hold
+    assert not report["hold"]["available"] and "not run" in report["hold"]["reason"]
 
 
 def test_the_mcps_are_squeezed_less_on_a_movable_object() -> None:

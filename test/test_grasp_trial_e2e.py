@@ -144,6 +144,27 @@ def test_case_a_plots_are_png(case_a: tuple[int, Path, dict[str, Any]]) -> None:
     assert "laid out like Table I" in md and "![grasp_geometry.png]" in md
 
 
+def test_case_a_paper_formulation_stops_short_and_says_so(case_a: tuple[int, Path, dict[str, Any]]) -> None:
+    code, _, report = case_a   # the planner's default formulation (config/planner.yaml): the paper's
+    assert code == 0, report.get("message")
+    g = report["grasp"]
+    assert g["formulation"] == "paper" and g["feasible"] is False
+    assert g["status"] == "stopped short of the plan" and g["largest_difference_deg"] > 2.0
+    warning = next(w for w in report["warnings"] if "short of its plan" in w)
+    assert "index_mcp" in warning and "deg" in warning
+    assert "distal" not in " ".join(g["planned_contacts"])  # the paper's distal links overlap the object
+    assert any(c.endswith("_distal") for c in g["reached_contacts"])  # ... and are what the fingers stop on
+
+
+def test_the_builtin_engine_reports_the_hold_test_as_not_available(case_a: tuple[int, Path, dict[str, Any]]) -> None:
+    code, out, report = case_a
+    assert code == 0 and report["run"]["engine"] == "builtin"
+    assert not report["hold"]["available"] and "fixed" in report["hold"]["reason"]
+    assert "scene_model" not in report
+    md = (out / "report.md").read_text()
+    assert "\nNot available: the builtin engine's object is fixed in the world\n" in md   # said once
+
+
 def test_lockstep_is_deterministic(case_a: tuple[int, Path, dict[str, Any]], tmp_path: Path) -> None:
     code = main(["--engine", "builtin", "--case", "A", "--output", str(tmp_path), "--quiet", "--no-plots"])
     assert code == 0

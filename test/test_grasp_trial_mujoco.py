@@ -1,5 +1,6 @@
 """The main job's default: the case-A trial on the MuJoCo engine with the hold phase, end to end
-(real nodes, real DDS on loopback, lockstep), and the same trial on the builtin engine's hold."""
+(real nodes, real DDS on loopback, lockstep). The builtin engine's "not available" hold is checked on
+test_grasp_trial_e2e.py's case-A trial, ``--no-hold`` on test_grasp_trial_coupled_mujoco.py's."""
 
 from __future__ import annotations
 
@@ -47,22 +48,6 @@ def test_the_trial_writes_its_mujoco_model_and_a_picture_or_why_not(
         assert (out / "grasp.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     else:
         assert scene["picture_reason"] and "\n" not in scene["picture_reason"]
-
-
-def test_the_builtin_engine_reports_the_hold_test_as_not_available(tmp_path: Path) -> None:
-    code = main(["--engine", "builtin", "--case", "A", "--output", str(tmp_path), "--quiet", "--no-plots"])
-    report = json.loads((tmp_path / "report.json").read_text())
-    assert code == 0 and report["run"]["engine"] == "builtin"
-    assert not report["hold"]["available"] and "fixed" in report["hold"]["reason"]
-    assert "scene_model" not in report
-    assert "Not available" in (tmp_path / "report.md").read_text()
-
-
-def test_no_hold_skips_the_phase(tmp_path: Path) -> None:
-    code = main(["--case", "A", "--no-hold", "--output", str(tmp_path), "--quiet", "--no-plots"])
-    report = json.loads((tmp_path / "report.json").read_text())
-    assert code == 0 and report["run"]["engine"] == "mujoco"
-    assert not report["hold"]["available"] and "not run" in report["hold"]["reason"]
 
 
 def test_mujoco_lockstep_trials_are_bit_identical(mujoco_case_a: tuple[int, Path, dict[str, Any]],

@@ -250,3 +250,20 @@ def test_timer_trigger_holds_at_rest_with_zero_torque(ros_context, spin):
 
 def _values(status: DiagnosticStatus) -> dict[str, str]:
     return {kv.key: kv.value for kv in status.values}
+
+
+def test_waiting_for_the_first_state_is_a_warning_not_an_error(ros_context, spin, capfd):
+    """No joint state yet is a normal start (on sim time /clock comes first): zero torque, WARN on
+    /diagnostics naming the topic, one INFO line, and no ERROR (the stream is watched from its first state)."""
+    driver = ManusDriverNode(context=ros_context, parameter_overrides=[
+        Parameter("trigger", value="timer"), Parameter("diagnostics_rate", value=20.0)])
+    client = Client(ros_context)
+    commands: list[JointState] = []
+    client.create_subscription(JointState, "/manus/joint_commands", commands.append, COMMAND_QOS)
+    spin(driver, client)
+    assert wait_for(lambda: len(client.diagnostics) >= 3 and len(commands) >= 20, 30.0)
+    assert {d.level for d in client.diagnostics} == {DiagnosticStatus.WARN}
+    assert all(d.message == "zero torque: no joint state received yet on /manus/joint_states" for d in client.diagnostics)
+    assert all(list(c.effort) == [0.0, 0.0] for c in commands)
+    err = capfd.readouterr().err
+    assert "ERROR" not in err and err.count("waiting for the first joint state on /manus/joint_states") == 1, err

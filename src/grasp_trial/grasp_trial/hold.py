@@ -100,7 +100,10 @@ def hold_markdown(section: dict[str, Any]) -> list[str]:
     """The report.md lines of the hold section."""
     lines = ["## Hold test", ""]
     if not section.get("available"):
-        return lines + [f"Not available: {section.get('reason')}", ""]
+        reason = str(section.get("reason") or "not run")
+        prefix = "not available: "   # the backend's reasons say it already (sim_backend.hold.unavailable)
+        reason = reason[len(prefix):] if reason.lower().startswith(prefix) else reason
+        return lines + [f"Not available: {reason}", ""]
     forces = section["slip_force_n"]
     lines += [f"- under gravity alone (table removed, {section['hold_time_s']:g} s): drift "
               f"{section['drift_mm']:.3f} mm relative to the palm (max {section['max_drift_mm']:.3f} mm): "

@@ -321,12 +321,22 @@ def run_folder(path: str | os.PathLike[str]) -> Path:
     return p.parent if p.is_dir() else p.parent.parent if (p.parent / METADATA_FILE).is_file() else p.parent
 
 
-def iter_raw(path: str | os.PathLike[str]) -> Iterator[tuple[str, str, int, bytes]]:
-    """(topic, type name, log time ns, CDR bytes) for every message of a bag (folder or MCAP file), in log-time order."""
+def iter_raw(path: str | os.PathLike[str], topics: set[str] | None = None,
+             log_time_order: bool = True) -> Iterator[tuple[str, str, int, bytes]]:
+    """(topic, type name, log time ns, CDR bytes) for every message of a bag (folder or MCAP file).
+
+    In log-time order (ties in file order), or in file order with ``log_time_order=False`` (cheaper:
+    no merge of the chunks); only the given topics when ``topics`` is not None.
+    """
     with open(mcap_of(path), "rb") as fh:
         reader = make_reader(fh)
-        for schema, channel, message in reader.iter_messages(log_time_order=True):
+        wanted = None if topics is None else sorted(topics)
+        for schema, channel, message in reader.iter_messages(topics=wanted, log_time_order=log_time_order):
             yield channel.topic, (schema.name if schema else ""), message.log_time, message.data
+
+
+def _log_time(item: tuple[int, Any]) -> int:
+    return item[0]
 
 
 def read_recording(path: str | os.PathLike[str], topics: set[str] | None = None) -> Recording:
@@ -335,12 +345,12 @@ def read_recording(path: str | os.PathLike[str], topics: set[str] | None = None)
 
     rec = Recording(Path(path))
     classes: dict[str, Any] = {}
-    for topic, type_name, t, data in iter_raw(path):
-        if topics is not None and topic not in topics:
-            continue
+    for topic, type_name, t, data in iter_raw(path, topics, log_time_order=False):
         cls = classes.get(type_name)
         if cls is None:
             cls = classes[type_name] = message_class(type_name)
         rec.topics.setdefault(topic, []).append((t, deserialize_message(data, cls)))
         rec.types[topic] = type_name
+    for series in rec.topics.values():   # per topic in log-time order, ties in file order (a stable sort)
+        series.sort(key=_log_time)
     return rec

@@ -56,7 +56,7 @@ from sensor_msgs.msg import JointState
 
 from grasp_interfaces.action import Reach
 from manus_driver.params import RUNTIME, settings_changes
-from manus_driver.reach import Cycle, Outcome, ReachController, ReachSettings, state_problem
+from manus_driver.reach import NO_STATE_YET, Cycle, Outcome, ReachController, ReachSettings, state_problem
 
 PARAMS_FILE = "manus_driver.yaml"
 NODE_NAME = "manus_driver"
@@ -109,7 +109,7 @@ class ManusDriverNode(Node):
         # Latest state (as arrays) and its bookkeeping.
         self._q = np.zeros(2)
         self._qd = np.zeros(2)
-        self._state_problem: str | None = "no joint state received yet"
+        self._state_problem: str | None = NO_STATE_YET
         self._state_stamp_ns: int | None = None       # stamp of the latest state
         self._fresh_ns: int | None = None             # node-clock time a new state last arrived
         self._answered_ns: int | None = None          # state stamp of the last command (state trigger)
@@ -135,7 +135,8 @@ class ManusDriverNode(Node):
         self._cmd_pub = self.create_publisher(JointState, str(p["command_topic"]),
                                              command_writer_qos(float(p["command_liveliness_lease"])))
         self._diag_pub = self.create_publisher(DiagnosticArray, str(p["diagnostics_topic"]), 10)
-        self.create_subscription(JointState, str(p["state_topic"]), self._on_state, STATE_QOS)
+        self._state_topic = str(p["state_topic"])
+        self.create_subscription(JointState, self._state_topic, self._on_state, STATE_QOS)
         # A goal runs in the control cycles; its execute callback runs once its outcome is known.
         self._action = ActionServer(self, Reach, "~/reach", execute_callback=self._deferred.finish,
                                     goal_callback=lambda _goal: GoalResponse.ACCEPT,
@@ -298,7 +299,7 @@ class ManusDriverNode(Node):
         must not count as a stale stream.
         """
         if self._fresh_ns is None:
-            return "no joint state received yet"
+            return NO_STATE_YET
         age = now - self._fresh_ns
         if age > self._timeout_ns:
             if check:
@@ -309,6 +310,10 @@ class ManusDriverNode(Node):
         return self._state_problem
 
     def _warn_fault(self, problem: str) -> None:
+        if problem == NO_STATE_YET:   # a normal start (on sim time, /clock comes first): waiting, not a fault
+            self.get_logger().info(f"waiting for the first joint state on {self._state_topic}: zero torque until then",
+                                   once=True)
+            return
         self.get_logger().error(f"commanding zero torque: {problem}", throttle_duration_sec=1.0)
         if not self._fault_reported:
             self._fault_reported = True
@@ -396,7 +401,10 @@ class ManusDriverNode(Node):
             period = (now - self._diag_ns) / 1e9 if self._diag_ns is not None and now > self._diag_ns else 0.0
             self._cycles_at_diag, self._saturated_at_diag, self._diag_ns = ctl.cycles, ctl.saturated_cycles, now
             status = DiagnosticStatus(name=f"{self.get_name()}: control", hardware_id="mit_manus")
-            if fault is not None:
+            if fault == NO_STATE_YET:
+                status.level = DiagnosticStatus.WARN
+                status.message = f"zero torque: {fault} on {self._state_topic}"
+            elif fault is not None:
                 status.level = DiagnosticStatus.ERROR
                 status.message = f"zero torque: {fault}"
             elif ctl.tracking_fault is not None:   # until the next goal is accepted

@@ -39,6 +39,10 @@ NS = 1_000_000_000
 BUSY_MESSAGE = "a reach goal is already running: one goal at a time (cancel it, or wait for its result)"
 
 
+#: The fault of a controller that has had no joint state yet: it waits at zero torque (a normal start).
+NO_STATE_YET = "no joint state received yet"
+
+
 @dataclass(frozen=True)
 class ReachSettings:
     """Gains, limits and defaults of the reach controller (all from the node's parameters).
@@ -176,7 +180,7 @@ class ReachController:
         self._hold: FloatArray | None = None
         self._position: FloatArray | None = None
         self._goal: _Goal | None = None
-        self._fault: str | None = "no joint state received yet"
+        self._fault: str | None = NO_STATE_YET
         self.cycles = 0
         self.saturated_cycles = 0
         self.faults = 0
