@@ -136,6 +136,7 @@ class ManusDriverNode(Node):
                                              command_writer_qos(float(p["command_liveliness_lease"])))
         self._diag_pub = self.create_publisher(DiagnosticArray, str(p["diagnostics_topic"]), 10)
         self._state_topic = str(p["state_topic"])
+        self._waiting_reported = False
         self.create_subscription(JointState, self._state_topic, self._on_state, STATE_QOS)
         # A goal runs in the control cycles; its execute callback runs once its outcome is known.
         self._action = ActionServer(self, Reach, "~/reach", execute_callback=self._deferred.finish,
@@ -311,8 +312,9 @@ class ManusDriverNode(Node):
 
     def _warn_fault(self, problem: str) -> None:
         if problem == NO_STATE_YET:   # a normal start (on sim time, /clock comes first): waiting, not a fault
-            self.get_logger().info(f"waiting for the first joint state on {self._state_topic}: zero torque until then",
-                                   once=True)
+            if not self._waiting_reported:   # (rclpy's once=True is per call site, not per node)
+                self._waiting_reported = True
+                self.get_logger().info(f"waiting for the first joint state on {self._state_topic}: zero torque until then")
             return
         self.get_logger().error(f"commanding zero torque: {problem}", throttle_duration_sec=1.0)
         if not self._fault_reported:
