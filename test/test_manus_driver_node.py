@@ -17,6 +17,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from grasp_common.ros import COMMAND_QOS, STATE_QOS, ThreadSafeActionClient, ns_to_stamp, stamp_to_ns
 from manus_driver.node import ManusDriverNode
 from rclpy.executors import MultiThreadedExecutor
+from rclpy.logging import LoggingSeverity
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -257,6 +258,8 @@ def test_waiting_for_the_first_state_is_a_warning_not_an_error(ros_context, spin
     /diagnostics naming the topic, one INFO line, and no ERROR (the stream is watched from its first state)."""
     driver = ManusDriverNode(context=ros_context, parameter_overrides=[
         Parameter("trigger", value="timer"), Parameter("diagnostics_rate", value=20.0)])
+    # INFO on: an in-process trial run with --quiet earlier in this process set the default level to WARN
+    driver.get_logger().set_level(LoggingSeverity.INFO)
     client = Client(ros_context)
     commands: list[JointState] = []
     client.create_subscription(JointState, "/manus/joint_commands", commands.append, COMMAND_QOS)
