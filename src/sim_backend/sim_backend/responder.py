@@ -12,7 +12,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
-from grasp_common.ros import COMMAND_QOS, STATE_QOS, stamp_to_ns
+from grasp_common.ros import STATE_QOS, command_writer_qos, stamp_to_ns
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -30,11 +30,14 @@ class PdResponder(Node):
     target : fixed target, a function of the stamp (ns), or None (hold the first position)
     stop_after_ns : do not answer states stamped later than this (a lockstep run then halts there)
     record : keep every answered state's (stamp, positions, velocities) in :attr:`history`
+    liveliness_lease : s, the command publisher's liveliness lease, as the drivers offer one (the
+        backend's command arbitration then tracks it; without one, its liveliness reader warns of an
+        incompatible QoS at every match)
     """
 
     def __init__(self, name: str, state_topic: str, command_topic: str, kp: Any = 5.0, kd: Any = 0.5,
                  target: Target = None, stop_after_ns: int | None = None, record: bool = False,
-                 **kwargs: Any) -> None:
+                 liveliness_lease: float = 0.5, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         self.stop_after_ns = stop_after_ns
         self.record = record
@@ -45,7 +48,7 @@ class PdResponder(Node):
         self._hold: np.ndarray | None = None
         self.answers = 0
         self.last_state: JointState | None = None
-        self._pub = self.create_publisher(JointState, command_topic, COMMAND_QOS)
+        self._pub = self.create_publisher(JointState, command_topic, command_writer_qos(liveliness_lease))
         self._sub = self.create_subscription(JointState, state_topic, self._on_state, STATE_QOS)
         self._cmd = JointState()
 
