@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import statistics
 import sys
 import tempfile
 import time
@@ -29,6 +30,7 @@ from typing import Any
 
 import numpy as np
 from grasp_common.isolation import loopback, reserve_domain
+from ratios import verdict
 
 MS = 1_000_000
 ENGINES = ("builtin", "mujoco")
@@ -265,15 +267,14 @@ def _cpu(note: str) -> float:
 
 def _ratio_note(b_rtf: list[float], m_rtf: list[float], b_cpu: list[float], m_cpu: list[float], target: bool) -> str:
     """MuJoCo against builtin: the median and the range of the round-by-round real-time factor ratios,
-    the CPU ratio (builtin's CPU / MuJoCo's per sim s), and with ``target`` the verdict: met only if
-    every round's ratio is >= 1 (a median within the rounds' spread is not shown)."""
+    the CPU ratio (builtin's CPU / MuJoCo's per sim s), and with ``target`` the verdict on the median
+    ratio >= 1 at 95 % (:func:`ratios.verdict`: distribution-free bounds; 5 rounds at least)."""
     ratios = sorted(m / b for b, m in zip(b_rtf, m_rtf, strict=False))
     cpu = sorted(b / m for b, m in zip(b_cpu, m_cpu, strict=False))
-    med = ratios[len(ratios) // 2]
-    text = f"{med:.2f}x builtin's (rounds {ratios[0]:.2f}-{ratios[-1]:.2f}; CPU {cpu[len(cpu) // 2]:.2f}x)"
+    text = (f"{statistics.median(ratios):.2f}x builtin's (rounds {ratios[0]:.2f}-{ratios[-1]:.2f}; "
+            f"CPU {statistics.median(cpu):.2f}x)")
     if target:
-        verdict = "met" if ratios[0] >= 1.0 else ("not shown: within the spread" if med >= 1.0 else "NOT met")
-        text += f" (target >= 1: {verdict})"
+        text += f" (target >= 1: {verdict(ratios, 1.0, at_most=False)})"
     return text
 
 
@@ -282,8 +283,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="short runs (about 15 s in all)")
     ap.add_argument("--domain", type=int, default=None, help="ROS domain id (default: a free one)")
-    ap.add_argument("--repeat", type=int, default=3, help="lockstep runs per engine and configuration, alternating "
-                                                          "between the engines; the row gives the median (default 3)")
+    ap.add_argument("--repeat", type=int, default=5, help="lockstep runs per engine and configuration, alternating "
+                                                          "between the engines; the row gives the median, and the "
+                                                          "engines' verdict needs 5 at least (default 5)")
     args = ap.parse_args(argv)
     loopback()
     os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="grasp-roslog-"))

@@ -23,6 +23,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from ratios import verdict
+
 
 def _run(args: list[str], out: Path) -> tuple[dict, float]:
     t0 = time.monotonic()
@@ -37,7 +39,8 @@ def _run(args: list[str], out: Path) -> tuple[dict, float]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="one repetition per configuration")
-    parser.add_argument("--repeat", type=int, default=3, help="repetitions per configuration (default 3)")
+    parser.add_argument("--repeat", type=int, default=5, help="repetitions per configuration; the engines' verdict "
+                                                              "needs 5 at least (default 5)")
     parser.add_argument("--engines", action="store_true",
                         help="only the engine rows (EventsExecutor: builtin, mujoco, mujoco + hold)")
     args = parser.parse_args(argv)
@@ -79,15 +82,14 @@ def main(argv: list[str] | None = None) -> int:
     # round by round (the two runs of a round are next to each other in time): mujoco / builtin motion
     rounds = sorted(m[0]["run"]["motion_wall_s"] / b[0]["run"]["motion_wall_s"]
                     for b, m in zip(results[labels[0]], results[labels[1]], strict=True))
-    verdict = ("met" if rounds[-1] <= 1.10 else "not shown: within the rounds' spread" if mujoco <= 1.10
-               else "NOT met")
+    engines = verdict(rounds, 1.10, at_most=True)   # on the median ratio, at 95 % (bench/ratios.py)
     print(f"\nTarget: a 4.2 s trial in < 1.5 s wall in-process: {'met' if base < 1.5 else 'NOT met'} "
           f"(motion {base:.2f} s median with the EventsExecutor, {rows[0][4]:.2f}x real time). "
           + (f"Ratios in this run: SingleThreadedExecutor {rows[3][2] / base:.2f}x, one process per node "
              f"{rows[4][2] / base:.2f}x the EventsExecutor's motion wall time. " if len(rows) > 3 else "")
           + "Whole command = start-up, trial, shutdown and report.\n"
           f"Engines: the motion on mujoco takes {mujoco:.2f}x the builtin engine's wall time (medians; rounds "
-          f"{rounds[0]:.2f}-{rounds[-1]:.2f}x; target <= 1.10: {verdict}); the hold phase adds {hold:.2f} s of wall time to the "
+          f"{rounds[0]:.2f}-{rounds[-1]:.2f}x; median target <= 1.10 at 95 %: {engines}); the hold phase adds {hold:.2f} s of wall time to the "
           f"whole trial (target <= 3 s: {'met' if hold <= 3.0 else 'NOT met'}).")
     return 0
 
