@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 from grasp_common.isolation import loopback, reserve_domain
-from ratios import verdict
+from ratios import bounds_text, verdict
 
 MS = 1_000_000
 ENGINES = ("builtin", "mujoco")
@@ -271,7 +271,7 @@ def _ratio_note(b_rtf: list[float], m_rtf: list[float], b_cpu: list[float], m_cp
     ratio >= 1 at 95 % (:func:`ratios.verdict`: distribution-free bounds; 5 rounds at least)."""
     ratios = sorted(m / b for b, m in zip(b_rtf, m_rtf, strict=False))
     cpu = sorted(b / m for b, m in zip(b_cpu, m_cpu, strict=False))
-    text = (f"{statistics.median(ratios):.2f}x builtin's (rounds {ratios[0]:.2f}-{ratios[-1]:.2f}; "
+    text = (f"{statistics.median(ratios):.2f}x builtin's (rounds {ratios[0]:.2f}-{ratios[-1]:.2f}, {bounds_text(ratios)}; "
             f"CPU {statistics.median(cpu):.2f}x)")
     if target:
         text += f" (target >= 1: {verdict(ratios, 1.0, at_most=False)})"

@@ -23,7 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from ratios import verdict
+from ratios import bounds_text, verdict
 
 
 def _run(args: list[str], out: Path) -> tuple[dict, float]:
@@ -89,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
              f"{rows[4][2] / base:.2f}x the EventsExecutor's motion wall time. " if len(rows) > 3 else "")
           + "Whole command = start-up, trial, shutdown and report.\n"
           f"Engines: the motion on mujoco takes {mujoco:.2f}x the builtin engine's wall time (medians; rounds "
-          f"{rounds[0]:.2f}-{rounds[-1]:.2f}x; median target <= 1.10 at 95 %: {engines}); the hold phase adds {hold:.2f} s of wall time to the "
+          f"{rounds[0]:.2f}-{rounds[-1]:.2f}x, {bounds_text(rounds)}; median target <= 1.10 at 95 %: {engines}); the hold phase adds {hold:.2f} s of wall time to the "
           f"whole trial (target <= 3 s: {'met' if hold <= 3.0 else 'NOT met'}).")
     return 0
 

@@ -42,3 +42,11 @@ def verdict(ratios: Sequence[float], target: float, at_most: bool, confidence: f
     if good:
         return "met"
     return "NOT met" if bad else "not shown: within the rounds' spread"
+
+
+def bounds_text(values: Sequence[float], confidence: float = 0.95) -> str:
+    """The median's one-sided bounds as text, e.g. ``"95% bounds 0.98-1.06"`` (or why there are none)."""
+    bounds = median_bounds(values, confidence)
+    if bounds is None:
+        return f"no {confidence:.0%} bounds from {len(values)} rounds"
+    return f"{confidence:.0%} bounds {bounds[0]:.2f}-{bounds[1]:.2f}"
