@@ -266,7 +266,7 @@ def test_waiting_for_the_first_state_is_a_warning_not_an_error(ros_context, spin
     spin(driver, client)
     assert wait_for(lambda: len(client.diagnostics) >= 3 and len(commands) >= 20, 30.0)
     assert {d.level for d in client.diagnostics} == {DiagnosticStatus.WARN}
-    assert all(d.message == "zero torque: no joint state received yet on /manus/joint_states" for d in client.diagnostics)
+    assert all(d.message == "waiting for joint states on /manus/joint_states (zero torque)" for d in client.diagnostics)
     assert all(list(c.effort) == [0.0, 0.0] for c in commands)
     err = capfd.readouterr().err
     assert "ERROR" not in err and err.count("waiting for the first joint state on /manus/joint_states") == 1, err

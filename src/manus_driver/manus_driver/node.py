@@ -403,9 +403,9 @@ class ManusDriverNode(Node):
             period = (now - self._diag_ns) / 1e9 if self._diag_ns is not None and now > self._diag_ns else 0.0
             self._cycles_at_diag, self._saturated_at_diag, self._diag_ns = ctl.cycles, ctl.saturated_cycles, now
             status = DiagnosticStatus(name=f"{self.get_name()}: control", hardware_id="mit_manus")
-            if fault == NO_STATE_YET:
+            if fault == NO_STATE_YET:   # worded as the hand driver's waiting status, with what it commands
                 status.level = DiagnosticStatus.WARN
-                status.message = f"zero torque: {fault} on {self._state_topic}"
+                status.message = f"waiting for joint states on {self._state_topic} (zero torque)"
             elif fault is not None:
                 status.level = DiagnosticStatus.ERROR
                 status.message = f"zero torque: {fault}"
