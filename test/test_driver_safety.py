@@ -160,8 +160,15 @@ def test_backend_killed_mid_motion_zero_torque_abort_error_then_recovery(
         assert res.status == 4, (res.result.message, arm.output()[-1500:], hand.output()[-1500:])
 
 
+def forged_answers(obs: Observer, which: str, since_ns: int, future: int) -> str:
+    """What ``which`` published since ``since_ns`` (a failure's account)."""
+    cmds = obs.published_since(which, since_ns)
+    return (f"{len(cmds)} commands published since the forgery, {sum(zero(c) for c in cmds)} zero; "
+            f"latest stamp seen {obs.last_stamp[which]} ns, forged from {future} ns")
+
+
 class Forger(Node):
-    """Publishes states stamped 10 s in the future on both state topics (a glitching bridge)."""
+    """Publishes states stamped in the future on both state topics (a glitching bridge)."""
 
     def __init__(self, context: Any) -> None:
         super().__init__("stamp_forger", context=context)
@@ -193,16 +200,20 @@ def test_states_stamped_in_the_future_stop_both_drivers_and_never_skip_ahead(
     reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE, duration=30.0)
     assert wait_for(lambda: moving(obs, t_goals), 60.0), {w: obs.diagnostics_since(w, t_goals)[-3:] for w in DRIVERS}
     t_forge = time.monotonic()
-    # 10 s ahead of the wall clock, or in lockstep of the latest state a command answered (sim time may be
-    # past 10 s by now: a forged 10 s was then a backwards stamp)
-    latest = max(c[3] for w in DRIVERS for c in obs.commands_since(w, t_goals))
-    future = (time.time_ns() if mode == "wall" else latest) + 10 * 1_000_000_000
-    for k in range(5):                                   # five of them, 10 s ahead (of sim or of wall time)
+    t_forge_ns = time.time_ns()
+    # 10 s ahead of the wall clock; in lockstep 600 s ahead of the latest state a command here answered
+    # (its header stamp): sim time runs on while this observer lags, and a driver whose process stalled
+    # for D s takes a stamp up to D s ahead of its last state as the wall time elapsed (grasp_common.safety)
+    with obs.lock:
+        latest = max(obs.last_stamp.values())
+    future = time.time_ns() + 10 * 1_000_000_000 if mode == "wall" else latest + 600 * 1_000_000_000
+    for k in range(5):                                   # five of them, 2 ms apart
         forger.forge(future + k * 2_000_000)
-    for h in (reach, grasp):
+    for h, proc in ((reach, arm), (grasp, hand)):
         res = wait_future(h.get_result_async(), 60.0)
         assert res.status == ABORTED, res.result.message
-        assert "ahead" in res.result.message or "jumped" in res.result.message, res.result.message
+        assert "ahead" in res.result.message or "jumped" in res.result.message, \
+            (res.result.message, future, proc.output()[-4000:])
     # the trajectories did not skip to their ends: the arm stopped short of the target, unsaturated
     r = wait_future(reach.get_result_async(), 10.0).result
     assert not r.saturated
@@ -210,13 +221,18 @@ def test_states_stamped_in_the_future_stop_both_drivers_and_never_skip_ahead(
     g = wait_future(grasp.get_result_async(), 10.0).result
     i = JOINT_NAMES.index("index_mcp")
     assert abs(g.final_error[i]) > math.radians(5.0)
-    for which in DRIVERS:
+    for which, proc in zip(DRIVERS, (arm, hand), strict=True):
         assert_error(obs, which, t_forge, "stamp")
-        assert wait_for(lambda w=which: any(zero(c) for c in obs.commands_since(w, t_forge)), 30.0), which
-    # the genuine states recover both drivers
-    t_rec = time.monotonic()
+        # every forged state was answered by a zero torque: among the commands published since the
+        # forgery, once this observer has taken those published a second after it (it may lag seconds
+        # behind the drivers, and their ERROR diagnostics pass their commands in its queue)
+        assert wait_for(lambda w=which: obs.published_since(w, t_forge_ns + 1_000_000_000), 120.0), which
+        assert any(zero(c) for c in obs.published_since(which, t_forge_ns)), \
+            (which, forged_answers(obs, which, t_forge_ns, future), proc.output()[-3000:])
+    # the genuine states recover both drivers (an OK diagnostic published after the zero torque)
+    t_rec = time.time_ns()
     for which in DRIVERS:
-        assert wait_for(lambda w=which: any(d[1] == 0 for d in obs.diagnostics_since(w, t_rec)), 60.0)
+        assert wait_for(lambda w=which: any(d[1] == 0 for d in obs.diagnostics_published_since(w, t_rec)), 60.0)
 
 
 def test_zero_torque_is_the_last_command_on_every_exit(ros_context: Any, spin: Any, node_process: Any) -> None:

@@ -113,6 +113,25 @@ def test_a_forged_stamp_after_a_pause_that_empties_the_window_is_still_a_jump() 
     assert sup.state(208 * MS, pause + 2000 * MS) is None
 
 
+@pytest.mark.parametrize("stall_s", [1.2, 8.0, 60.0])
+def test_in_lockstep_a_driver_that_stalled_takes_no_stamp_ahead_by_the_stall(stall_s: float) -> None:
+    """The driver's own process stalled (its watchdog never ran, so it did not trip): the backend waited
+    for it, and the next genuine state is one period on; a forged one the stall's length ahead is a jump
+    (it was taken as the wall time elapsed once: seen beside two CPU burners, a 7.2 s lead taken)."""
+    sup = SafetySupervisor(LIMITS, lockstep=True)
+    assert stream(sup, [(k * 2 * MS, k * MS) for k in range(2000)]) == [None] * 2000
+    woke = 1999 * MS + round(stall_s * 1000) * MS
+    forged = sup.state(3998 * MS + round(0.9 * stall_s * 1000) * MS, woke)
+    assert forged is not None and "jumped" in forged and "none in the last stamp_window" in forged, forged
+    assert sup.state(4000 * MS, woke + MS) is None                          # the genuine stream goes on
+    assert sup.state(4002 * MS, woke + 2 * MS) is None
+    # on a timer the stream runs on with the wall clock while the driver stalls: that is no jump
+    sup = SafetySupervisor(LIMITS, lockstep=False)
+    assert stream(sup, [(k * 2 * MS, k * 2 * MS) for k in range(1000)]) == [None] * 1000
+    woke = 1998 * MS + round(stall_s * 1000) * MS
+    assert sup.state(woke, woke + MS) is None
+
+
 def test_a_stream_that_jumped_is_a_new_time_base_once_consistent_for_the_window_or_after_a_trip() -> None:
     """The state stream was dropped 1.2 s while a lockstep backend ran on (sim time 3 s ahead)."""
     sup = SafetySupervisor(LIMITS, lockstep=True)

@@ -124,6 +124,20 @@ class Observer(Node):
         with self.lock:
             return [d for d in self.diagnostics[which] if d[0] >= t]
 
+    def published_since(self, which: str, wall_ns: int) -> list[tuple[float, list[str], list[float], int]]:
+        """The commands ``which`` published at or after ``wall_ns`` (system clock), however late they arrived.
+
+        A lagging observer takes commands seconds after their publication (seen beside two CPU
+        burners): what arrived after a moment may have been published before it.
+        """
+        with self.lock:
+            return [c for c in self.commands[which] if c[3] >= wall_ns]
+
+    def diagnostics_published_since(self, which: str, wall_ns: int) -> list[tuple[float, int, str, int]]:
+        """As :meth:`published_since`, for the diagnostics."""
+        with self.lock:
+            return [d for d in self.diagnostics[which] if d[3] >= wall_ns]
+
 
 def reach_goal(cmc: tuple[float, float, float], duration: float = 2.0, settle: float = 0.5) -> Reach.Goal:
     goal = Reach.Goal()

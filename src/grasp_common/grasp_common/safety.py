@@ -24,9 +24,12 @@ command zero torque and abort its goal:
   a delay raises it by as much (the least-delayed state of the last second may still be 50 ms
   late on a loaded machine): hence the larger bound there. (On a timer a stamp never sets a
   trajectory's time; in lockstep it does.)
-  When no state arrived in the last ``stamp_window`` (a lockstep backend may wait longer than that
-  for a participant without the watchdog tripping), the reference is the last accepted state: a
-  pause lowers a genuine stream's offset, so a forged stamp after a pause is still a jump. A stream
+  When no state was accepted in the last ``stamp_window`` (a lockstep backend may wait longer than
+  that for a participant without the watchdog tripping, or the driver's own process stalled), the
+  reference is the last accepted state: on a timer its offset (a pause lowers a genuine stream's
+  offset, so a forged stamp after a pause is still a jump); in lockstep its stamp, which a genuine
+  stream continues by one state period however long the pause (the backend waited), so that a
+  driver whose process stalled for D s takes no stamp up to D s ahead. A stream
   that did jump forward (its source kept running while it was silent, or its clock was set ahead)
   starts a new time base in two ways only: at once after the watchdog tripped on it (its goal was
   aborted then), or once its states have agreed with one another, each within the jump bound of
@@ -193,13 +196,21 @@ class SafetySupervisor:
         window = self._offsets
         while window and window[0][0] < wall - self._window_ns:
             window.popleft()
-        reference = window[0][1] if window else (None if tripped else self._last_offset)
+        # how far the stamp ran ahead of its reference (None: no reference, a new time base)
+        if window:
+            over: int | None = offset - window[0][1]
+        elif tripped or previous is None or self._last_offset is None:
+            over = None
+        elif self.lockstep:     # after a pause: one state period ahead of the last state, whatever the wall time
+            over = stamp - previous
+        else:
+            over = offset - self._last_offset
         bound_ns = self._jump_ns if self.lockstep else self._lead_ns
         restart, self._restart = self._restart, None
         if previous is not None and stamp < previous:
             if restart is not None and stamp >= restart[0] and offset - restart[1] <= bound_ns:
                 window.clear()              # the second state of a restarted clock: a new time base
-                reference = None
+                over = None
             else:
                 self._restart = (stamp, offset)
                 return self._malformed(
@@ -208,11 +219,12 @@ class SafetySupervisor:
         if clock_ns is not None and stamp - int(clock_ns) > self._lead_ns:
             problem = (f"joint state stamped {stamp / NS:.6f} s, {(stamp - int(clock_ns)) / NS:.6f} s ahead of the "
                        f"driver's clock (max_stamp_lead {self._limits.max_stamp_lead:g} s)")
-        elif reference is not None and offset - reference > bound_ns and not self._rebased(wall, offset, bound_ns):
+        elif over is not None and over > bound_ns and not self._rebased(wall, offset, bound_ns):
             bound = (f"max_stamp_jump {self._limits.max_stamp_jump:g} s" if self.lockstep
                      else f"max_stamp_lead {self._limits.max_stamp_lead:g} s")
-            problem = (f"joint state stamp {stamp / NS:.6f} s jumped {(offset - reference) / NS:.6f} s ahead of "
-                       f"the wall time elapsed ({bound})")
+            since = ("the wall time elapsed" if window or not self.lockstep else
+                     f"the last accepted state, none in the last stamp_window {self._limits.stamp_window:g} s")
+            problem = f"joint state stamp {stamp / NS:.6f} s jumped {over / NS:.6f} s ahead of {since} ({bound})"
             return self._malformed(problem)
         self._rebase = None
         if problem is not None:
