@@ -194,8 +194,9 @@ class ManusDriverNode(Node):
                 self._index_cache = (key, [key.index(n) for n in self._names], None)
         return self._index_cache[1], self._index_cache[2]
 
-    def _parse(self, msg: JointState) -> str | None:
-        """Store the state's shoulder/elbow position and velocity; return a problem or None."""
+    def _parse(self, msg: JointState, stamp_problem: str | None) -> str | None:
+        """The state's problem (its content's first, then ``stamp_problem``), or None: then its
+        shoulder/elbow position and velocity are stored (a malformed state is never used)."""
         idx, problem = self._indices(list(msg.name))
         if idx is None:
             return problem
@@ -205,7 +206,7 @@ class ManusDriverNode(Node):
                     f"positions, {len(msg.velocity)} velocities")
         q = np.array([msg.position[i] for i in idx])
         qd = np.array([msg.velocity[i] for i in idx])
-        problem = state_problem(q, qd)
+        problem = state_problem(q, qd) or stamp_problem
         if problem is None:
             self._q, self._qd = q, qd
         return problem
@@ -222,7 +223,7 @@ class ManusDriverNode(Node):
             malformed = self.safety.state(stamp, time.monotonic_ns(), self._clock_for_stamps())
             repeated = malformed is None and stamp != 0 and stamp == self._state_stamp_ns
             if not repeated:    # a bad content is reported before a bad stamp, as in the hand driver
-                malformed = self._parse(msg) or malformed
+                malformed = self._parse(msg, malformed)
             if malformed is not None:   # never used: zero torque, the goal aborted, at once
                 self._state_problem = malformed
                 self._fresh_ns = self._now_ns()
