@@ -105,10 +105,10 @@ class Observer(Node):
                                                         int(info["source_timestamp"])))
                         self.latest_values[which] = {kv.key: kv.value for kv in s.values}
 
-    def quiet_for(self, seconds: float) -> bool:
-        """Whether no command arrived here for ``seconds``."""
+    def quiet_for(self, seconds: float, which: str | None = None) -> bool:
+        """Whether no command (of ``which``, or of any driver) arrived here for ``seconds``."""
         with self.lock:
-            last = max((c[-1][0] for c in self.commands.values() if c), default=0.0)
+            last = max((c[-1][0] for w, c in self.commands.items() if c and which in (None, w)), default=0.0)
         return time.monotonic() - last >= seconds
 
     def last_command(self, which: str) -> tuple[float, list[str], list[float], int] | None:
