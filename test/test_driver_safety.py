@@ -33,7 +33,10 @@ START_CMC = tuple(ARM.ee_to_cmc(ARM.start_point))
 TARGET_CMC = tuple(ARM.ee_to_cmc([-0.1, -0.1]))      # the paper's reach
 ERROR = 2
 ABORTED = 6
-KILL_MOTION_S = 20.0   # s of sim time (a driver on sim time stops its clock with the backend)
+#: The motions a fault interrupts: long enough to be under way at the fault however far this observer
+#: lags behind the raised node processes (beside two CPU burners: an 8 s motion had ended when it saw it
+#: move, and a 30 s grasp had reached its target before the forged states came). The fault ends them.
+FAULTED_MOTION_S = 120.0
 HAND_CLOSE = (["index_mcp", "index_pip", "index_dip", "middle_mcp"], [math.radians(v) for v in (50, 40, 40, 45)])
 
 
@@ -135,7 +138,7 @@ def test_backend_killed_mid_motion_zero_torque_abort_error_then_recovery(
     up(obs, [backend, arm, hand])
     t_goals = time.monotonic()
     # long motions: the kill must land while both goals run, however late a loaded machine sees them move
-    reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE, duration=KILL_MOTION_S)
+    reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE, duration=FAULTED_MOTION_S)
     assert wait_for(lambda: moving(obs, t_goals), 60.0), {w: obs.diagnostics_since(w, t_goals)[-3:] for w in DRIVERS}
     t_kill = time.monotonic()
     backend.proc.kill()
@@ -196,9 +199,7 @@ def test_states_stamped_in_the_future_stop_both_drivers_and_never_skip_ahead(
     up(obs, [backend, arm, hand])
     assert wait_for(lambda: forger.arm.get_subscription_count() > 0 and forger.hand.get_subscription_count() > 0, 30.0)
     t_goals = time.monotonic()
-    # 30 s motions: mid-motion at the forgery, however far this observer lags behind the raised node processes
-    # (seen with two CPU burners: an 8 s motion had ended when the observer saw it move)
-    reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE, duration=30.0)
+    reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE, duration=FAULTED_MOTION_S)
     assert wait_for(lambda: moving(obs, t_goals), 60.0), {w: obs.diagnostics_since(w, t_goals)[-3:] for w in DRIVERS}
     t_forge = time.monotonic()
     t_forge_ns = time.time_ns()
@@ -256,7 +257,7 @@ def test_a_stamp_forged_while_the_arm_driver_stalled_is_a_jump_not_the_wall_time
     up(obs, [backend, arm, hand])
     assert wait_for(lambda: forger.arm.get_subscription_count() > 0, 30.0)
     t_goals = time.monotonic()
-    reach, _ = send_both(obs, TARGET_CMC, HAND_CLOSE, duration=120.0)   # still under way after the stall
+    reach, _ = send_both(obs, TARGET_CMC, HAND_CLOSE, duration=FAULTED_MOTION_S)   # still under way after the stall
     assert wait_for(lambda: moving(obs, t_goals), 60.0)
     stopped = []
     try:
@@ -469,9 +470,9 @@ def test_noisy_encoders_abort_both_goals_by_tracking_supervision_then_new_goals_
     up(obs, [backend, arm, hand])
     assert params.wait_for_services(timeout_sec=60.0)
     t_goals = time.monotonic()
-    # 20 s motions: the noise comes mid-motion however far this observer lags (seen with two CPU burners:
-    # a 4 s reach had ended, successfully, before the noise was set)
-    reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE, duration=20.0)
+    # the noise comes mid-motion however far this observer lags (seen with two CPU burners: a 4 s reach
+    # had ended, successfully, before the noise was set)
+    reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE, duration=FAULTED_MOTION_S)
     assert wait_for(lambda: moving(obs, t_goals), 60.0)
     t_fault = time.monotonic()
     res = wait_future(params.set_parameters([Parameter("fault_noise_position_std", value=0.3)]), 30.0).results[0]
