@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 import pytest
 from grasp_common.hand_model import load_hand
+from grasp_common.ros import call_with_resend
 from grasp_common.text import QUOTE_LIMIT
 from grasp_planner.conversions import make_request
 from grasp_planner.node import service_qos
@@ -111,6 +112,12 @@ def test_eight_clients_of_200_requests_at_once_and_grasp_plan_lose_none(ros_cont
             executor.spin_once(timeout_sec=0.01)
             return all(c.service_is_ready() for c in clients)
         assert wait_for(ready, 60.0), "planner not discovered:\n" + server.output()
+        # One answered call per client first, re-sent as the documented client does: until the server has
+        # discovered a new client's response reader it drops the response (Fast DDS waits 100 ms; one of
+        # 1,600 was lost so beside two CPU burners). The flood below tests the queues, not discovery.
+        for c in clients:
+            assert call_with_resend(c, executor, make_request(CASE_A_CENTER, 1.0), 120.0, 1.0) is not None, \
+                server.output()
         cli = [subprocess.Popen([str(BIN / "grasp-plan"), "--radius", str(CASE_A_RADIUS), "--position",
                                  *map(str, CASE_A_CENTER), "--json", "--timeout", "240"], env=ros_environment(),
                                 cwd=str(ROOT), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
