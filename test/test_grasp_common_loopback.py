@@ -20,7 +20,7 @@ from grasp_planner.node import service_qos
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from support.sockets import inet_sockets, off_loopback
-from support.waiting import wait_for, wait_future
+from support.waiting import call_answered, wait_for
 
 from grasp_interfaces.srv import PlanGrasp
 
@@ -61,7 +61,7 @@ def test_nodes_bind_no_address_but_loopback(ros_context, spin, node_process) -> 
     assert wait_for(lambda: bool(stamps) and max(stamps) > 50_000_000, 90.0), (
         "lockstep did not advance:\n" + "\n".join(p.output()[-2000:] for p in procs))
     assert planner.wait_for_service(timeout_sec=60.0)
-    response = wait_future(planner.call_async(make_request([-0.051, -0.257, 0.0], 0.0224)), 60.0)
+    response = call_answered(planner, make_request([-0.051, -0.257, 0.0], 0.0224))
     assert response.success, response.message
     assert all(p.alive() for p in procs)
 

@@ -12,7 +12,7 @@ from grasp_common.ros import ThreadSafeActionClient
 from rclpy.node import Node
 from support.echo_server import ACTIONS, MESSAGES, SERVICES, EchoServer, types
 from support.fill import fill, seed_of
-from support.waiting import wait_for, wait_future
+from support.waiting import call_answered, wait_for, wait_future
 
 ECHO_SCRIPT = str(Path(__file__).parent / "support" / "echo_server.py")
 SEEDS = (1, 2, 3)
@@ -60,13 +60,7 @@ def _roundtrip_all(client_node: Node, run: Any) -> None:
         assert wait_for(lambda c=cli: c.service_is_ready(), 15.0), f"service /echo/{name} never came up"
         for seed in SEEDS:
             req = fill(t.Request, random.Random(seed))
-            # A ready service (its request reader matched) may not have matched this client's response
-            # reader yet: that response is lost (seen under load). The call is made again then, 3 times at most.
-            for _attempt in range(3):
-                future = cli.call_async(req)
-                if wait_for(future.done, 20.0):
-                    break
-            resp = wait_future(future, 10.0)
+            resp = call_answered(cli, req)
             assert resp == fill(t.Response, seed_of(req)), f"{name}: response differs from the expected echo"
     for name, t in acts.items():
         ac = ThreadSafeActionClient(client_node, t, f"/echo/{name}")
