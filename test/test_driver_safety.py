@@ -237,56 +237,61 @@ def test_states_stamped_in_the_future_stop_both_drivers_and_never_skip_ahead(
         assert wait_for(lambda w=which: any(d[1] == 0 for d in obs.diagnostics_published_since(w, t_rec)), 60.0)
 
 
-def test_a_stamp_forged_while_the_arm_driver_stalled_is_a_jump_not_the_wall_time_elapsed(
-        ros_context: Any, spin: Any, node_process: Any) -> None:
-    """Lockstep: the backend, then the arm driver's process, stopped (SIGSTOP: an exact stall of 4 s).
-    A state stamped 2 s past the arm's last one comes first when the driver resumes: the backend
-    waited for the arm, so a genuine state goes on by one period, and this one is a jump (once
-    taken as the wall time elapsed: the trajectory skipped 2 s ahead). Zero torque, the goal aborted
-    with the reason, then recovery when the backend resumes."""
+@pytest.mark.parametrize("which", ["arm", "hand"])
+def test_a_stamp_forged_while_a_driver_stalled_is_a_jump_not_the_wall_time_elapsed(
+        which: str, ros_context: Any, spin: Any, node_process: Any) -> None:
+    """Lockstep: the backend, then one driver's process, stopped (SIGSTOP: an exact stall of about 4.6 s).
+    A state stamped 2 s past the driver's last one comes first when it resumes: the backend waited for
+    it, so a genuine state goes on by one period, and this one is a jump (once taken as the wall time
+    elapsed: the arm took the forged position as measured, a tracking error of 200 mm). Zero torque,
+    the goal aborted with the reason, then recovery when the backend resumes."""
     backend = start_backend(node_process, "lockstep")
-    # the arm's watchdog does not trip over the stall (the range's largest timeout, one check per timeout:
-    # it trips at the second check, 10 s after the resume): the stall ends with the forged state, whenever
-    # DDS delivers it after the resume (seconds, beside a loaded suite)
-    arm = start_driver(node_process, "arm", "lockstep",
-                       [*DRIVER_RATES, "lockstep_state_timeout:=10.0", "watchdog_checks:=1"])
-    hand = start_driver(node_process, "hand", "lockstep", DRIVER_RATES)
+    # the stalled driver's watchdog does not trip over the stall (the range's largest timeout, one check per
+    # timeout: it trips at the second check, 10 s after the resume): the stall ends with the forged state,
+    # whenever DDS delivers it after the resume (seconds, beside a loaded suite)
+    patient = [*DRIVER_RATES, "lockstep_state_timeout:=10.0", "watchdog_checks:=1"]
+    procs = {w: start_driver(node_process, w, "lockstep", patient if w == which else DRIVER_RATES) for w in DRIVERS}
+    driver = procs[which]
     obs = Observer(ros_context)
     forger = Forger(ros_context)
     spin(obs, forger)
-    up(obs, [backend, arm, hand])
-    assert wait_for(lambda: forger.arm.get_subscription_count() > 0, 30.0)
+    up(obs, [backend, *procs.values()])
+    assert wait_for(lambda: getattr(forger, which).get_subscription_count() > 0, 30.0)
     t_goals = time.monotonic()
-    reach, _ = send_both(obs, TARGET_CMC, HAND_CLOSE, duration=FAULTED_MOTION_S)   # still under way after the stall
+    goals = dict(zip(DRIVERS, send_both(obs, TARGET_CMC, HAND_CLOSE, duration=FAULTED_MOTION_S), strict=True))
     assert wait_for(lambda: moving(obs, t_goals), 60.0)
     stopped = []
     try:
-        for p in (backend, arm):            # the backend first: the arm takes every state it sent
+        for p in (backend, driver):         # the backend first: the driver takes every state it sent
             os.killpg(p.proc.pid, signal.SIGSTOP)
             stopped.append(p)
             time.sleep(0.3)
-        # this observer has taken every command the stopped arm published: its last stamp is the arm's last state
-        assert wait_for(lambda: obs.quiet_for(1.0, "arm"), 60.0)
+        # this observer has taken every command the stopped driver published: its last stamp is the last state's
+        assert wait_for(lambda: obs.quiet_for(1.0, which), 60.0)
         with obs.lock:
-            last = obs.last_stamp["arm"]
+            last = obs.last_stamp[which]
         t_forge_ns = time.time_ns()
         forged = last + 2 * 1_000_000_000
-        forger.forge(forged, devices=("arm",))
+        forger.forge(forged, devices=(which,))
         time.sleep(4.0)
-        os.killpg(arm.proc.pid, signal.SIGCONT)    # the arm first: the forged state is the first it takes,
-        stopped.remove(arm)                        # and it answers every state with the state's stamp
-        assert wait_for(lambda: obs.last_stamp["arm"] == forged, 60.0), obs.last_stamp
+        os.killpg(driver.proc.pid, signal.SIGCONT)  # the driver first: the forged state is the first it takes,
+        stopped.remove(driver)                      # and it answers every state with the state's stamp
+        assert wait_for(lambda: obs.last_stamp[which] == forged, 60.0), obs.last_stamp
     finally:
         for p in stopped:
             os.killpg(p.proc.pid, signal.SIGCONT)
-    res = wait_future(reach.get_result_async(), 60.0)
-    assert res.status == ABORTED and "jumped" in res.result.message, (res.result.message, arm.output()[-3000:])
-    assert "none in the last stamp_window" in res.result.message, res.result.message
-    assert res.result.final_position.y > TARGET_CMC[1] + 0.05, res.result.final_position   # no skip ahead
-    assert wait_for(lambda: obs.published_since("arm", t_forge_ns + 1_000_000_000), 120.0)
-    assert any(zero(c) for c in obs.published_since("arm", t_forge_ns)), forged_answers(obs, "arm", t_forge_ns, last)
+    res = wait_future(goals[which].get_result_async(), 60.0)
+    message = res.result.message
+    assert res.status == ABORTED and "jumped" in message, (message, driver.output()[-3000:])
+    assert "none in the last stamp_window" in message, message
+    if which == "arm":                                                   # no skip ahead
+        assert res.result.final_position.y > TARGET_CMC[1] + 0.05, res.result.final_position
+    else:
+        assert abs(res.result.final_error[JOINT_NAMES.index("index_mcp")]) > math.radians(5.0)
+    assert wait_for(lambda: obs.published_since(which, t_forge_ns + 1_000_000_000), 120.0)
+    assert any(zero(c) for c in obs.published_since(which, t_forge_ns)), forged_answers(obs, which, t_forge_ns, last)
     t_rec = time.time_ns()
-    assert wait_for(lambda: any(d[1] == 0 for d in obs.diagnostics_published_since("arm", t_rec)), 60.0)
+    assert wait_for(lambda: any(d[1] == 0 for d in obs.diagnostics_published_since(which, t_rec)), 60.0)
 
 
 def test_zero_torque_is_the_last_command_on_every_exit(ros_context: Any, spin: Any, node_process: Any) -> None:
