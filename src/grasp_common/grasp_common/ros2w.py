@@ -6,7 +6,9 @@ install): ``node list|info``, ``topic list|echo|hz|info``, ``service list|call``
 found by name (``pkg/srv/Type``); requests and goals are YAML as for ``ros2``; messages and
 responses print as YAML. Every wait has a ``--timeout`` with a default; bad input (an unknown type,
 YAML that does not fit the type, a missing topic, service or node, no answer) prints one line on
-stderr and exits 1 (2 for usage errors). Only the modules a verb needs are imported.
+stderr and exits 1 (2 for usage errors). Only the modules a verb needs are imported. The ``param``
+verbs send a request again when it is unanswered after :data:`PARAM_RESEND_S` (their services are
+idempotent): a node that has not yet discovered this new process's response reader drops its answer.
 """
 
 from __future__ import annotations
@@ -23,6 +25,9 @@ PROG = "ros2w"
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 DEFAULT_TIMEOUT = 10.0
 DEFAULT_SPIN_TIME = 1.0
+#: s after which a parameter request is sent again: a node drops its answer while it has not yet discovered
+#: the new process's response reader (Fast DDS waits 100 ms; seen as a 10 s timeout on a quiet machine).
+PARAM_RESEND_S = 1.0
 
 
 class CliError(Exception):
@@ -353,7 +358,7 @@ def service_call(g: Graph, args: argparse.Namespace) -> int:
 def _param_srv(g: Graph, node: str, verb: str, srv_type: Any, request: Any, timeout: float) -> Any:
     fqn = "/" + node.lstrip("/")
     try:
-        return g.call(srv_type, f"{fqn}/{verb}", request, timeout)
+        return g.call(srv_type, f"{fqn}/{verb}", request, timeout, PARAM_RESEND_S)
     except CliError:
         raise CliError(f"node {fqn} did not answer on {fqn}/{verb} within {timeout:g} s "
                        "(is it running, with the same ROS_DOMAIN_ID?)") from None
