@@ -24,8 +24,10 @@ MODES: dict[str, tuple[list[str], list[str]]] = {   # mode: (backend params, dri
     "realtime": (["clock_mode:=realtime"], ["trigger:=timer", "use_sim_time:=true"]),
     "wall": (["clock_mode:=realtime"], ["trigger:=timer", "use_sim_time:=false"]),
 }
-RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000, reliability=ReliabilityPolicy.RELIABLE)
-"""The observer's readers: 10 s of a 500 Hz stream, so that a lagging observer loses no command."""
+RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50_000, reliability=ReliabilityPolicy.RELIABLE)
+"""The observer's readers: 100 s of a 500 Hz stream, so that a lagging observer loses no command (with
+5,000, beside two CPU burners, a lockstep run at 2-3x real time outran an observer that lagged 10 s:
+the oldest unread commands were dropped, a driver's zero torque among them)."""
 DRIVERS = {"arm": ("manus_driver_node", "/manus/joint_commands", "manus_driver"),
            "hand": ("dlr_hand_driver_node", "/dlr_hand/joint_commands", "dlr_hand_driver")}
 STATE_TOPICS = {"arm": "/manus/joint_states", "hand": "/dlr_hand/joint_states"}
