@@ -42,8 +42,9 @@ manus_driver:
     # state) or max_stamp_lead on a timer (the end of a delay raises a stamp's offset by the delay:
     # 55 ms was seen on a loaded machine; on a timer no stamp sets a trajectory's time). With no state
     # in the last stamp_window the last accepted one is the reference (in lockstep its stamp: a pause,
-    # the backend's or this process's own, continues the stream by one state period); a stream that jumped becomes
-    # a new time base at once after a watchdog trip, else after agreeing with itself for stamp_window.
+    # the backend's or this process's own, continues the stream by one state period); a stream that
+    # jumped becomes a new time base at once after a watchdog trip, else after agreeing with itself
+    # for stamp_window.
     max_stamp_lead: 0.25                # s (range 0.001-10)
     max_stamp_jump: 0.02                # s (range 0.001-1)
     stamp_window: 1.0                   # s of wall time (range 0.01-10)

@@ -289,7 +289,7 @@ def test_a_stamp_forged_while_a_driver_stalled_is_a_jump_not_the_wall_time_elaps
     else:
         assert abs(res.result.final_error[JOINT_NAMES.index("index_mcp")]) > math.radians(5.0)
     assert wait_for(lambda: obs.published_since(which, t_forge_ns + 1_000_000_000), 120.0)
-    assert any(zero(c) for c in obs.published_since(which, t_forge_ns)), forged_answers(obs, which, t_forge_ns, last)
+    assert any(zero(c) for c in obs.published_since(which, t_forge_ns)), forged_answers(obs, which, t_forge_ns, forged)
     t_rec = time.time_ns()
     assert wait_for(lambda: any(d[1] == 0 for d in obs.diagnostics_published_since(which, t_rec)), 60.0)
 
