@@ -225,9 +225,10 @@ def test_proximal_contact_closed_form_equals_the_certified_search(r: float, alph
     # boundary; elsewhere the search ends earlier (another link) or the closed form has no root.
     coupled, h, P, lo, hi = _mcp_problems(r, alpha)
     closed = coupled._proximal_contact(h, P, lo, hi)
-    cert = coupled._first_boundary(lambda x, i: coupled._mcp_clear(h, coupled._column(P, i), x), lo, hi,
-                                   coupled._mcp_clear(h, P, lo), np.cumsum(h.a), 1e-12, 100)
-    c = coupled._mcp_clear(h, P, cert)
+    K = coupled._mcp_links(h, P)
+    cert = coupled._first_boundary(lambda x, i: coupled._clearances(K, x, i), lo, hi, coupled._clearances(K, lo),
+                                   np.cumsum(h.a), 1e-12, 100)
+    c = coupled._clearances(K, cert)
     wx, wy = coupled._w(P, np.sin(cert), np.cos(cert))
     foot = -(P.q01 * wx + P.q02 * wy) / (h.a[0] * (wx * wx + wy * wy))  # 0..1: along the link, not its end
     proximal_limits = (np.abs(c[0]) < 1e-9) & (c[1:].min(axis=0) > 1e-6) & (cert < hi) & (foot > 1e-6) & (
@@ -243,10 +244,11 @@ def test_proximal_contact_closed_form_equals_the_certified_search(r: float, alph
 def test_the_guess_does_not_change_the_boundary() -> None:
     # The certificate decides: a wrong guess (too early, too late, off the range) costs rounds only.
     coupled, h, P, lo, hi = _mcp_problems(0.0224, 0.1)
+    K = coupled._mcp_links(h, P)
     def fn(x, i):  # type: ignore[no-untyped-def]
-        return coupled._mcp_clear(h, coupled._column(P, i), x)
+        return coupled._clearances(K, x, i)
 
-    f_lo = coupled._mcp_clear(h, P, lo)
+    f_lo = coupled._clearances(K, lo)
     ref = coupled._first_boundary(fn, lo, hi, f_lo, np.cumsum(h.a), 1e-12, 100)
     rng = np.random.default_rng(3)
     for guess in (ref - 0.2, ref + 0.3, ref + rng.normal(0.0, 1e-5, ref.size), np.full(ref.size, -1.0)):

@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import lru_cache, partial
 
 import numpy as np
 from grasp_common.hand_model import LONG_FINGERS, HandModel
@@ -185,12 +185,6 @@ def _subset(P: _Problems, idx: NDArray[np.intp]) -> _Problems:
     return _Problems(P.q01[idx], P.q02[idx], P.ca[idx], P.cr[idx], P.srsa[idx], P.r[idx])
 
 
-def _column(P: _Problems, idx: NDArray[np.intp]) -> _Problems:
-    """The problems ``idx`` as columns (m, 1): they broadcast against (m, k) angles, k per problem."""
-    return _Problems(P.q01[idx, None], P.q02[idx, None], P.ca[idx, None], P.cr[idx, None], P.srsa[idx, None],
-                     P.r[idx, None])
-
-
 def _w(P: _Problems, s: Array, c: Array) -> tuple[Array, Array]:
     """Projection of the unit in-plane direction ``cos phi z_H + sin phi h`` (``s, c`` = sin, cos phi)."""
     return s * P.cr, c * P.ca - s * P.srsa
@@ -198,10 +192,10 @@ def _w(P: _Problems, s: Array, c: Array) -> tuple[Array, Array]:
 
 def _seg(x: Array, y: Array, vx: Array, vy: Array) -> Array:
     """Distance from the origin of the projected segment from (x, y) along (vx, vy)."""
-    vv = np.maximum(vx * vx + vy * vy, _TINY)  # a link of zero projected length: its start point
-    s = np.minimum(np.maximum(-(x * vx + y * vy) / vv, 0.0), 1.0)
-    px, py = x + s * vx, y + s * vy
-    return np.sqrt(px * px + py * py)
+    shape = np.broadcast_shapes(x.shape, y.shape, vx.shape, vy.shape)
+    out = np.empty(shape)
+    _seg_into(x, y, vx, vy, np.empty(shape), np.empty(shape), out)
+    return out
 
 
 def _links(h: _Hand, P: _Problems, sc1: tuple[Array, Array], sc2: tuple[Array, Array],
@@ -234,22 +228,104 @@ def _chain(h: _Hand, P: _Problems, mcp: Array, pip: Array) -> tuple[list[tuple[A
     return pts, np.stack(c)
 
 
-def _distal_clear(h: _Hand, P: _Problems, sm: Array, cm: Array, pip: Array) -> Array:
-    """The middle and distal clearances (2, ...) at (mcp, pip), from the MCP's sine and cosine ``sm``,
-    ``cm`` (they broadcast against ``pip``)."""
-    sp, cp = np.sin(pip), np.cos(pip)
-    s2, c2 = _add(sm, cm, sp, cp)
-    _, c = _links(h, P, (sm, cm), (s2, c2), _add(s2, c2, sp, cp))
-    return np.stack(c[1:])
+@dataclass(frozen=True, eq=False)
+class _Turning:
+    """Links turning with one joint angle x, per problem (:func:`_turning`, :func:`_clearances`).
+
+    Link j starts where the link before it ends (the first at ``x0, y0``) and runs along the
+    projected vector ``S_j A_j + C_j B_j``, ``S_j, C_j`` the sine and cosine of x (of 2 x for the
+    last link where ``double``: the distal link turns with the PIP and the DIP = PIP). ``coef``
+    (5 L + 2, n): ``A_j``'s components along e1 and e2, ``B_j``'s, ``r + t_j`` (L rows each), then
+    ``x0`` and ``y0``: computed once per search, so that an evaluation is a few operations on the
+    links stacked, (L, m, k).
+    """
+
+    coef: Array
+    links: int
+    double: bool
+
+    def subset(self, idx: NDArray[np.intp]) -> _Turning:
+        return _Turning(self.coef[:, idx], self.links, self.double)
 
 
-def _mcp_clear(h: _Hand, P: _Problems, mcp: Array) -> Array:
-    """The three clearances (3, ...) at ``mcp`` with the PIP at its lower limit."""
-    sm, cm = np.sin(mcp), np.cos(mcp)
-    sp, cp = math.sin(h.pip_lim[0]), math.cos(h.pip_lim[0])
-    s2, c2 = _add(sm, cm, sp, cp)
-    _, c = _links(h, P, (sm, cm), (s2, c2), _add(s2, c2, sp, cp))
-    return np.stack(c)
+def _turning(h: _Hand, P: _Problems, links: tuple[int, ...], base: list[tuple[Array, Array]], x0: Array, y0: Array,
+             double: bool) -> _Turning:
+    """The links ``links`` (1: proximal, 2: middle, 3: distal) at the angles ``theta_j + x`` (``theta_j +
+    2 x`` for the last where ``double``), ``base`` the sines and cosines of the ``theta_j``."""
+    n = P.q01.shape[0]
+    L = len(links)
+    coef = np.empty((5 * L + 2, n))
+    for j, (k, (so, co)) in enumerate(zip(links, base, strict=True)):
+        a = h.a[k - 1]
+        # a w(theta_j + x): sin = so C + co S, cos = co C - so S
+        coef[j] = a * P.cr * co
+        coef[L + j] = -a * (P.ca * so + P.srsa * co)
+        coef[2 * L + j] = a * P.cr * so
+        coef[3 * L + j] = a * (P.ca * co - P.srsa * so)
+        coef[4 * L + j] = P.r + h.t[k]
+    coef[5 * L], coef[5 * L + 1] = x0, y0
+    return _Turning(coef, L, double)
+
+
+def _clearances(K: _Turning, x: Array, idx: NDArray[np.intp] | None = None) -> Array:
+    """The links' clearances (L, ...) at the angles ``x`` of the problems ``idx`` (all: None), (m,) or
+    (m, k): k angles per problem."""
+    c = K.coef if idx is None else K.coef[:, idx]
+    if x.ndim == 2:
+        c = c[:, :, None]
+    L = K.links
+    s, co = np.sin(x), np.cos(x)
+    out = np.empty((L,) + x.shape)
+    X, Y = c[5 * L], c[5 * L + 1]
+    U, V, t, tmp = (np.empty(x.shape) for _ in range(4))
+    for j in range(L):
+        if j == L - 1 and K.double:
+            s, co = 2.0 * s * co, (co - s) * (co + s)
+        # the link: from (X, Y) along (U, V)
+        np.multiply(s, c[j], out=U)
+        U += np.multiply(co, c[2 * L + j], out=tmp)
+        np.multiply(s, c[L + j], out=V)
+        V += np.multiply(co, c[3 * L + j], out=tmp)
+        o = out[j]
+        _seg_into(X, Y, U, V, t, tmp, o)
+        o -= c[4 * L + j]
+        if j < L - 1:
+            X, Y = X + U, Y + V
+    return out
+
+
+def _seg_into(x: Array, y: Array, vx: Array, vy: Array, t: Array, tmp: Array, out: Array) -> None:
+    """:func:`_seg` into ``out``; ``t`` and ``tmp``: work arrays of its shape."""
+    vv = np.multiply(vx, vx, out=tmp)  # a link of zero projected length: its start point
+    vv += np.multiply(vy, vy, out=out)
+    np.maximum(vv, _TINY, out=vv)
+    np.multiply(x, vx, out=t)
+    t += np.multiply(y, vy, out=out)
+    t /= vv
+    np.negative(t, out=t)
+    np.maximum(t, 0.0, out=t)
+    np.minimum(t, 1.0, out=t)
+    px = np.multiply(t, vx, out=tmp)
+    px += x
+    py = np.multiply(t, vy, out=t)
+    py += y
+    px *= px
+    py *= py
+    px += py
+    np.sqrt(px, out=out)
+
+
+def _mcp_links(h: _Hand, P: _Problems) -> _Turning:
+    """The three links turning with the MCP, the PIP at its lower limit."""
+    p0 = h.pip_lim[0]
+    base = [(0.0, 1.0), (math.sin(p0), math.cos(p0)), (math.sin(2.0 * p0), math.cos(2.0 * p0))]
+    return _turning(h, P, (1, 2, 3), base, P.q01, P.q02, False)  # type: ignore[arg-type]
+
+
+def _pip_links(h: _Hand, P: _Problems, sm: Array, cm: Array) -> _Turning:
+    """The middle and distal links turning with the PIP (DIP = PIP) at the MCPs of sines and cosines ``sm, cm``."""
+    u1, v1 = _w(P, sm, cm)
+    return _turning(h, P, (2, 3), [(sm, cm), (sm, cm)], P.q01 + h.a[0] * u1, P.q02 + h.a[0] * v1, True)
 
 
 def _last_feasible(fn: Callable[[Array], Array], lo: Array, hi: Array, f_lo: Array, f_hi: Array, tol: float,
@@ -329,92 +405,97 @@ def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, h
     right = (_RIGHT_RATIO ** np.arange(g_right, 0, -1, dtype=float))[None, :]  # from the root toward b
     # from a guess: closer to it on both sides (a good guess is bracketed within _BRACKET_WIDTH at once)
     powers_guess = np.arange(1, g - _GUESS_RIGHT.size + 1, dtype=float)[None, :]
-    n = lo.shape[0]
+    n_left, n_guess = powers.shape[1], powers_guess.shape[1]
     lk = np.asarray(lipschitz, float)[:, None, None]
     lmax = float(lk.max())
-    fxk = f_lo.copy()
-    x, fx = lo.copy(), f_lo.min(axis=0)
-    b, fb = hi.copy(), np.full(n, np.nan)  # the first infeasible point known and its value (NaN: none yet)
-    h = (hi - lo) / g
-    root0 = np.full(n, np.nan) if guess is None else np.asarray(guess, float).copy()
-    geo = np.isfinite(root0) & (root0 > lo) & (root0 < hi)
     out = hi.copy()
-    b_lo, b_hi, bf_lo, bf_hi = lo.copy(), hi.copy(), fx.copy(), fx.copy()
-    bracketed = np.zeros(n, bool)
-    live = hi > lo
-    for _ in range(max_iter):
-        idx = np.flatnonzero(live)
-        if idx.size == 0:
-            break
-        m = idx.size
-        xi, bi, fxi = x[idx], b[idx], fx[idx]
-        X = np.empty((m, g + 1))
-        X[:, 0] = xi
-        X[:, 1:] = np.minimum(xi[:, None] + h[idx, None] * uni, bi[:, None])
-        gi = geo[idx]
-        if gi.any():
-            j = np.flatnonzero(gi)
-            xj, bj, fj = xi[j], bi[j], fxi[j]
-            fbj = fb[idx[j]]
-            # > 0: fj >= 0 > fb; no infeasible point known yet: the slope toward the guess
-            with np.errstate(invalid="ignore", divide="ignore"):
-                slope = np.where(np.isfinite(fbj), (fj - fbj) / (bj - xj), fj / (root0[idx[j]] - xj))
-            slope = np.where(np.isfinite(slope) & (slope > 0.0), slope, lmax)
-            c = np.minimum(np.maximum(xj + fj / slope, xj), bj)[:, None]  # the secant's root
-            # cells [c - e, c - rho e] are certified where fn falls at the secant's slope or more
-            q = _SLOPE_MARGIN * slope / lmax
-            rho = np.minimum(np.maximum((1.0 - q) / (1.0 + q), _RATIO), _MAX_RATIO)[:, None]
-            sec = np.isfinite(fbj)
-            js, jg = j[sec], j[~sec]
-            if js.size:
-                cs, xs = c[sec], xj[sec, None]
-                X[js, 1:] = np.concatenate([cs - (cs - xs) * rho[sec] ** powers, cs + (bj[sec, None] - cs) * right], axis=1)
-            if jg.size:
-                cg, xg = c[~sec], xj[~sec, None]
-                # the ratio that ends the chain half a bracket width before the guess
-                rg = (0.5 * _BRACKET_WIDTH / np.maximum(cg - xg, _BRACKET_WIDTH)) ** (1.0 / powers_guess[0, -1])
-                X[jg, 1:] = np.concatenate([cg - (cg - xg) * rg ** powers_guess,
-                                            cg + (bj[~sec, None] - cg) * _GUESS_RIGHT[None, :]], axis=1)
-        Fk = np.empty((lk.shape[0],) + X.shape)
-        Fk[:, :, 0] = fxk[:, idx]
-        Fk[:, :, 1:] = fn(X[:, 1:], idx)
-        F = Fk.min(axis=0)
-        fa, fz, w = F[:, :-1], F[:, 1:], X[:, 1:] - X[:, :-1]
-        cert = (fa >= 0.0) & (fz >= 0.0) & (
-            (Fk[:, :, :-1] + Fk[:, :, 1:] > lk * w).all(axis=0) | (w <= _BRACKET_WIDTH))
-        k = np.argmin(cert, axis=1)  # the first cell not certified (0 when all are)
-        rows = np.arange(m)
-        has = ~cert[rows, k]
-        # certified to the last probe: done at hi, else move there (evenly spaced probes widen again)
-        done = ~has & (X[:, -1] >= hi[idx])
-        out[idx[done]] = hi[idx[done]]
-        live[idx[done]] = False
-        adv = ~has & ~done
-        ja = idx[adv]
-        x[ja], fx[ja], fxk[:, ja] = X[adv, -1], F[adv, -1], Fk[:, adv, -1]
-        h[ja] = np.minimum(h[ja] * g, (b[ja] - x[ja]) / g)
-        geo[ja] = np.isfinite(fb[ja])
-        # the first cell that is not certified: move to its start; search it (and what follows) again
-        ia = np.flatnonzero(has)
-        ka = k[ia]
-        xa, xb, va, vb = X[ia, ka], X[ia, ka + 1], F[ia, ka], F[ia, ka + 1]
-        j = idx[ia]
-        x[j], fx[j], fxk[:, j] = xa, va, Fk[:, ia, ka]
-        neg = F[ia] < 0.0
-        any_neg = neg.any(axis=1)
-        first = np.argmax(neg, axis=1)
-        b[j] = np.where(any_neg, X[ia, first], b[j])
-        fb[j] = np.where(any_neg, F[ia, first], fb[j])
-        stalled = gi[ia] & (ka == 0) & (vb >= 0.0)  # the geometric probes made no progress: subdivide evenly
-        geo[j] = np.isfinite(fb[j]) & ~stalled
-        h[j] = (xb - xa) / g
-        narrow = (vb < 0.0) & (xb - xa <= _BRACKET_WIDTH)
-        jb = j[narrow]
-        b_lo[jb], b_hi[jb], bf_lo[jb], bf_hi[jb] = xa[narrow], xb[narrow], va[narrow], vb[narrow]
-        bracketed[jb] = True
-        live[jb] = False
-    stuck = live & ~bracketed
-    out[stuck] = x[stuck]  # iterations exhausted: the last point reached through certified cells
+    b_lo, b_hi, bf_lo, bf_hi = np.empty((4, lo.shape[0]))
+    bracketed = np.zeros(lo.shape[0], bool)
+    root0 = np.full(lo.shape, np.nan) if guess is None else np.asarray(guess, float)
+    # The state of the problems still searched (all of it compressed to them as problems finish):
+    # their indices, the current point x and its values, the first infeasible point known b and its
+    # value (NaN: none yet), the probes' spacing, whether they crowd geometrically, the guess.
+    pos = np.flatnonzero(hi > lo)
+    x, b = lo[pos], hi[pos]
+    fxk = f_lo[:, pos]
+    fx = fxk.min(axis=0)
+    fb = np.full(pos.shape, np.nan)
+    h = (b - x) / g
+    root = root0[pos]
+    geo = np.isfinite(root) & (root > x) & (root < b)
+    top = hi[pos]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for _ in range(max_iter):
+            m = pos.size
+            if m == 0:
+                break
+            X = np.empty((m, g + 1))
+            X[:, 0] = x
+            X[:, 1:] = np.minimum(x[:, None] + h[:, None] * uni, b[:, None])
+            if geo.any():
+                j: NDArray[np.intp] | slice = slice(None) if geo.all() else np.flatnonzero(geo)
+                xj, bj, fj, fbj = x[j], b[j], fx[j], fb[j]
+                # > 0: fj >= 0 > fb; no infeasible point known yet: the slope toward the guess
+                sec = np.isfinite(fbj)
+                slope = np.where(sec, (fj - fbj) / (bj - xj), fj / (root[j] - xj))
+                slope = np.where(np.isfinite(slope) & (slope > 0.0), slope, lmax)
+                c = np.minimum(np.maximum(xj + fj / slope, xj), bj)[:, None]  # the secant's root
+                # cells [c - e, c - rho e] are certified where fn falls at the secant's slope or more
+                q = _SLOPE_MARGIN * slope / lmax
+                rho = np.minimum(np.maximum((1.0 - q) / (1.0 + q), _RATIO), _MAX_RATIO)[:, None]
+                if sec.all():
+                    xs = xj[:, None]
+                    X[j, 1:n_left + 1] = c - (c - xs) * rho ** powers
+                    X[j, n_left + 1:] = c + (bj[:, None] - c) * right
+                else:
+                    jj = np.arange(m)[j]
+                    js, jg = jj[sec], jj[~sec]
+                    if js.size:
+                        cs, xs = c[sec], xj[sec, None]
+                        X[js, 1:n_left + 1] = cs - (cs - xs) * rho[sec] ** powers
+                        X[js, n_left + 1:] = cs + (bj[sec, None] - cs) * right
+                    cg, xg = c[~sec], xj[~sec, None]
+                    # the ratio that ends the chain half a bracket width before the guess
+                    rg = (0.5 * _BRACKET_WIDTH / np.maximum(cg - xg, _BRACKET_WIDTH)) ** (1.0 / powers_guess[0, -1])
+                    X[jg, 1:n_guess + 1] = cg - (cg - xg) * rg ** powers_guess
+                    X[jg, n_guess + 1:] = cg + (bj[~sec, None] - cg) * _GUESS_RIGHT[None, :]
+            Fk = np.empty((lk.shape[0],) + X.shape)
+            Fk[:, :, 0] = fxk
+            Fk[:, :, 1:] = fn(X[:, 1:], pos)
+            F = Fk.min(axis=0)
+            w = X[:, 1:] - X[:, :-1]
+            ok = F >= 0.0
+            cert = ok[:, :-1] & ok[:, 1:] & ((Fk[:, :, :-1] + Fk[:, :, 1:] > lk * w).all(axis=0) | (w <= _BRACKET_WIDTH))
+            k = np.argmin(cert, axis=1)  # the first cell not certified (0 when all are)
+            rows = np.arange(m)
+            has = ~cert[rows, k]
+            # certified to the last probe: done at hi, else move there (evenly spaced probes widen
+            # again); else move to the start of the first cell not certified, to search it again
+            p = np.where(has, k, g)
+            xa, va, fxk = X[rows, p], F[rows, p], Fk[:, rows, p]
+            p1 = np.minimum(p + 1, g)
+            xb, vb = X[rows, p1], F[rows, p1]
+            neg = F < 0.0
+            any_neg = has & neg.any(axis=1)
+            first = np.argmax(neg, axis=1)
+            b_new = np.where(any_neg, X[rows, first], b)
+            fb = np.where(any_neg, F[rows, first], fb)
+            stalled = has & geo & (k == 0) & (vb >= 0.0)  # the geometric probes made no progress: subdivide evenly
+            geo = np.isfinite(fb) & ~stalled
+            h = np.where(has, (xb - xa) / g, np.minimum(h * g, (b - xa) / g))
+            x, fx, b = xa, va, b_new
+            done = ~has & (xa >= top)
+            narrow = has & (vb < 0.0) & (xb - xa <= _BRACKET_WIDTH)
+            fin = done | narrow
+            if fin.any():
+                out[pos[done]] = top[done]
+                jb = pos[narrow]
+                b_lo[jb], b_hi[jb], bf_lo[jb], bf_hi[jb] = xa[narrow], xb[narrow], va[narrow], vb[narrow]
+                bracketed[jb] = True
+                keep = ~fin
+                pos, x, fx, fxk, b, fb, h, geo, root, top = (pos[keep], x[keep], fx[keep], fxk[:, keep], b[keep],
+                                                             fb[keep], h[keep], geo[keep], root[keep], top[keep])
+    out[pos] = x  # iterations exhausted: the last point reached through certified cells
     bi_ = np.flatnonzero(bracketed)
     if bi_.size:
         def sub(v: Array, i: NDArray[np.intp] = bi_) -> Array:
@@ -465,9 +546,9 @@ def _pip_star(h: _Hand, P: _Problems, mcp: Array, o: CoupledOptions, near: Array
     pmax = lo.copy()
     # per radian of the PIP the middle link's points move by at most a2, the distal link's by a2 + 2 a3
     L = np.array([h.a[1], h.a[1] + 2.0 * h.a[2]])
-    sm, cm = np.sin(mcp), np.cos(mcp)
+    K = _pip_links(h, P, np.sin(mcp), np.cos(mcp))
     if near is None:
-        ck_lo = _distal_clear(h, P, sm, cm, lo)
+        ck_lo = _clearances(K, lo)
         c_lo = ck_lo.min(axis=0)
         ok = c_lo >= 0.0
         full = ok
@@ -475,7 +556,7 @@ def _pip_star(h: _Hand, P: _Problems, mcp: Array, o: CoupledOptions, near: Array
         X = np.empty((n, _NEAR_PROBES.size + 1))
         X[:, 0] = plo
         X[:, 1:] = np.minimum(np.maximum(near[:, None] + _NEAR_PROBES[None, :], plo), phi)
-        Fk = _distal_clear(h, _column(P, np.arange(n)), sm[:, None], cm[:, None], X)
+        Fk = _clearances(K, X)
         F = Fk.min(axis=0)
         ck_lo, c_lo = Fk[:, :, 0], F[:, 0]
         ok = c_lo >= 0.0
@@ -487,19 +568,14 @@ def _pip_star(h: _Hand, P: _Problems, mcp: Array, o: CoupledOptions, near: Array
         jb = np.flatnonzero(has)
         if jb.size:
             k = np.argmax(change[jb], axis=1) + 1
-            Q = _column(P, jb)
-            sj, cj = sm[jb, None], cm[jb, None]
-            pmax[jb] = _last_feasible(lambda x: _distal_clear(h, Q, sj, cj, x).min(axis=0), X[jb, k], X[jb, k + 1], F[jb, k],
+            Kb = K.subset(jb)
+            pmax[jb] = _last_feasible(lambda x: _clearances(Kb, x).min(axis=0), X[jb, k], X[jb, k + 1], F[jb, k],
                                       F[jb, k + 1], o.xtol_angle, o.max_iter)
         full = ok & ~has & ~to_hi
     need = np.flatnonzero(full)
     if need.size:
-        Q = _subset(P, need)
-        sm_, cm_ = sm[need], cm[need]
-        def clear_p(x: Array, i: NDArray[np.intp]) -> Array:
-            return _distal_clear(h, _column(Q, i), sm_[i, None], cm_[i, None], x)
-
-        pmax[need] = _first_boundary(clear_p, lo[need], hi[need], ck_lo[:, need], L, o.xtol_angle, o.max_iter,
+        Kn = K.subset(need)
+        pmax[need] = _first_boundary(partial(_clearances, Kn), lo[need], hi[need], ck_lo[:, need], L, o.xtol_angle, o.max_iter,
                                      None if guess is None else guess[need])
     # D_DIP falls toward the bound? Else its (unimodal) minimum lies inside: k-section search.
     back = pmax - _BACK_STEP * (phi - plo)
@@ -566,20 +642,18 @@ def _mcp_bound(h: _Hand, P: _Problems, o: CoupledOptions, guess: Array | None = 
     mlo, mhi = h.mcp_lim
     lo = np.full(n, mlo)
     hi = np.full(n, mhi)
-    ck_lo = _mcp_clear(h, P, lo)
+    K = _mcp_links(h, P)
+    ck_lo = _clearances(K, lo)
     ok = ck_lo.min(axis=0) >= 0.0
     mmax = lo.copy()
     need = np.nonzero(ok)[0]
     if need.size:
         Q = _subset(P, need)
-        def clear_m(x: Array, i: NDArray[np.intp]) -> Array:
-            return _mcp_clear(h, _column(Q, i), x)
-
         g0 = _proximal_contact(h, Q, lo[need], hi[need])  # exact where the proximal link limits
         if guess is not None:
             g0 = np.fmin(g0, guess[need])
         # per radian of the MCP link k's points move by at most a1 + ... + ak
-        mmax[need] = _first_boundary(clear_m, lo[need], hi[need], ck_lo[:, need], np.cumsum(h.a), o.xtol_angle,
+        mmax[need] = _first_boundary(partial(_clearances, K.subset(need)), lo[need], hi[need], ck_lo[:, need], np.cumsum(h.a), o.xtol_angle,
                                      o.max_iter, g0)
     return mmax, ok
 
