@@ -532,12 +532,16 @@ def _ksection(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, hi: Arr
 
 
 def _pip_star(h: _Hand, P: _Problems, mcp: Array, o: CoupledOptions, near: Array | None = None,
-              guess: Array | None = None) -> tuple[Array, BoolArray]:
+              guess: Array | None = None, clear_lo: BoolArray | None = None) -> tuple[Array, BoolArray]:
     """The best PIP for each MCP (see the module docstring) and whether one exists.
 
     ``near``: the best PIPs at a neighbouring MCP (:data:`_BACK_STEP` away). The boundary is then
     the continuation of theirs: the first sign change of the clearance among :data:`_NEAR_PROBES`
     probes around them, refined by :func:`_last_feasible` (the full search where there is none).
+    ``clear_lo`` (not with ``near``): problems whose posture with the PIP at its lower limit is known
+    to clear the object (at the MCP bound: its search found it so), whatever the rounding of this
+    evaluation (another sum of the same terms; at a bound set by the middle or distal link the
+    clearance is 0 within 1e-17 m).
     """
     plo, phi = h.pip_lim
     n = mcp.shape[0]
@@ -549,6 +553,8 @@ def _pip_star(h: _Hand, P: _Problems, mcp: Array, o: CoupledOptions, near: Array
     K = _pip_links(h, P, np.sin(mcp), np.cos(mcp))
     if near is None:
         ck_lo = _clearances(K, lo)
+        if clear_lo is not None:
+            ck_lo[:, clear_lo] = np.maximum(ck_lo[:, clear_lo], 0.0)
         c_lo = ck_lo.min(axis=0)
         ok = c_lo >= 0.0
         full = ok
@@ -679,7 +685,7 @@ def solve_fingers(hand: HandModel, d: Array, alpha: Array, r: Array, o: CoupledO
     # The cost still falls when the MCP moves back from its bound: k-section search below it.
     # The best PIPs at the bound and just behind it come from one call (2 n problems).
     back = mmax - _BACK_STEP * (mhi - mlo)
-    pip_at, ok_at = _pip_star(h, P, mmax, o, guess=None if guess is None else guess[1])
+    pip_at, ok_at = _pip_star(h, P, mmax, o, guess=None if guess is None else guess[1], clear_lo=ok)
     pip_bk, ok_bk = _pip_star(h, P, back, o, near=pip_at)
     P2 = _subset(P, np.concatenate([np.arange(n), np.arange(n)]))
     m2, pip2, ok2 = np.concatenate([mmax, back]), np.concatenate([pip_at, pip_bk]), np.concatenate([ok_at, ok_bk])
