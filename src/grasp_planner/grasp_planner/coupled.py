@@ -301,14 +301,11 @@ def _seg_into(x: Array, y: Array, vx: Array, vy: Array, t: Array, tmp: Array, ou
     np.maximum(vv, _TINY, out=vv)
     np.multiply(x, vx, out=t)
     t += np.multiply(y, vy, out=out)
-    t /= vv
-    np.negative(t, out=t)
-    np.maximum(t, 0.0, out=t)
-    np.minimum(t, 1.0, out=t)
-    px = np.multiply(t, vx, out=tmp)
-    px += x
-    py = np.multiply(t, vy, out=t)
-    py += y
+    t /= vv  # minus the foot's parameter along the segment: clipped to [-1, 0]
+    np.minimum(t, 0.0, out=t)
+    np.maximum(t, -1.0, out=t)
+    px = np.subtract(x, np.multiply(t, vx, out=tmp), out=tmp)
+    py = np.subtract(y, np.multiply(t, vy, out=t), out=t)
     px *= px
     py *= py
     px += py
@@ -328,44 +325,49 @@ def _pip_links(h: _Hand, P: _Problems, sm: Array, cm: Array) -> _Turning:
     return _turning(h, P, (2, 3), [(sm, cm), (sm, cm)], P.q01 + h.a[0] * u1, P.q02 + h.a[0] * v1, True)
 
 
-def _last_feasible(fn: Callable[[Array], Array], lo: Array, hi: Array, f_lo: Array, f_hi: Array, tol: float,
-                   max_iter: int) -> Array:
+def _last_feasible(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, hi: Array, f_lo: Array, f_hi: Array,
+                   tol: float, max_iter: int) -> Array:
     """Largest x in [lo, hi] with ``fn(x) >= 0`` for ``fn(lo) >= 0 > fn(hi)``, within ``tol`` (Illinois).
 
-    ``fn(X)`` evaluates the problems at the points ``X`` (n, 3). Every step evaluates the Illinois
-    point x and x -+ 0.499 ``tol`` at once, so a good step closes the bracket below ``tol`` at once;
-    the bracket becomes the first sign change among them (``fn >= 0`` at its lower end, < 0 at its
-    upper end, as before).
+    ``fn(X, i)`` evaluates the problems of indices ``i`` (m,) at the points ``X`` (m, 3). Every step
+    evaluates the Illinois point x and x -+ 0.499 ``tol`` at once, so a good step closes the bracket
+    below ``tol`` at once; the bracket becomes the first sign change among them (``fn >= 0`` at its
+    lower end, < 0 at its upper end, as before). Only the problems whose bracket is still open are
+    evaluated.
     """
-    lo, hi, f_lo, f_hi = lo.copy(), hi.copy(), f_lo.copy(), f_hi.copy()
+    out = lo.copy()
+    pos = np.flatnonzero((hi - lo > tol) & (f_lo > 0.0))
+    lo, hi, f_lo, f_hi = lo[pos], hi[pos], f_lo[pos], f_hi[pos]
     side = np.zeros(lo.shape, np.int8)
     e = np.array([-0.499 * tol, 0.0, 0.499 * tol])[None, :]
-    for _ in range(max_iter):
-        active = (hi - lo > tol) & (f_lo > 0.0)
-        if not active.any():
-            break
-        with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for _ in range(max_iter):
+            if pos.size == 0:
+                break
             x = lo - f_lo * (hi - lo) / (f_hi - f_lo)
-        mid = 0.5 * (lo + hi)
-        x = np.where(np.isfinite(x) & (x > lo) & (x < hi), x, mid)
-        X = np.minimum(np.maximum(x[:, None] + e, lo[:, None]), hi[:, None])
-        F = fn(X)
-        bad = F < 0.0
-        any_bad = bad.any(axis=1)
-        j = np.argmax(bad, axis=1)  # the first infeasible point (0 when none is)
-        rows = np.arange(lo.shape[0])
-        jl = np.where(any_bad, j - 1, 2)  # the feasible point before it (-1: lo itself)
-        new_lo = active & (jl >= 0)
-        new_hi = active & any_bad
-        xl, fl = X[rows, np.maximum(jl, 0)], F[rows, np.maximum(jl, 0)]
-        xh, fh = X[rows, j], F[rows, j]
-        # Illinois: a side kept twice has its value halved, so the secant moves off it
-        f_hi = np.where(new_lo & ~new_hi & (side == 1), 0.5 * f_hi, f_hi)
-        f_lo = np.where(new_hi & ~new_lo & (side == -1), 0.5 * f_lo, f_lo)
-        lo, f_lo = np.where(new_lo, xl, lo), np.where(new_lo, fl, f_lo)
-        hi, f_hi = np.where(new_hi, xh, hi), np.where(new_hi, fh, f_hi)
-        side = np.where(new_lo & ~new_hi, 1, np.where(new_hi & ~new_lo, -1, np.where(new_lo, 0, side))).astype(np.int8)
-    return lo
+            x = np.where(np.isfinite(x) & (x > lo) & (x < hi), x, 0.5 * (lo + hi))
+            X = np.minimum(np.maximum(x[:, None] + e, lo[:, None]), hi[:, None])
+            F = fn(X, pos)
+            bad = F < 0.0
+            new_hi = bad.any(axis=1)
+            j = np.argmax(bad, axis=1)  # the first infeasible point (0 when none is)
+            rows = np.arange(pos.size)
+            jl = np.where(new_hi, j - 1, 2)  # the feasible point before it (-1: lo itself)
+            new_lo = jl >= 0
+            jl = np.maximum(jl, 0)
+            only_lo, only_hi = new_lo & ~new_hi, new_hi & ~new_lo
+            # Illinois: a side kept twice has its value halved, so the secant moves off it
+            f_hi = np.where(only_lo & (side == 1), 0.5 * f_hi, f_hi)
+            f_lo = np.where(only_hi & (side == -1), 0.5 * f_lo, f_lo)
+            lo, f_lo = np.where(new_lo, X[rows, jl], lo), np.where(new_lo, F[rows, jl], f_lo)
+            hi, f_hi = np.where(new_hi, X[rows, j], hi), np.where(new_hi, F[rows, j], f_hi)
+            side = np.where(only_lo, 1, np.where(only_hi, -1, np.where(new_lo, 0, side))).astype(np.int8)
+            open_ = (hi - lo > tol) & (f_lo > 0.0)
+            if not open_.all():
+                out[pos] = lo
+                pos, lo, hi, f_lo, f_hi, side = pos[open_], lo[open_], hi[open_], f_lo[open_], f_hi[open_], side[open_]
+    out[pos] = lo
+    return out
 
 
 def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, hi: Array, f_lo: Array, lipschitz: Array,
@@ -498,8 +500,8 @@ def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, h
     out[pos] = x  # iterations exhausted: the last point reached through certified cells
     bi_ = np.flatnonzero(bracketed)
     if bi_.size:
-        def sub(v: Array, i: NDArray[np.intp] = bi_) -> Array:
-            return np.asarray(fn(v, i).min(axis=0))
+        def sub(v: Array, i: NDArray[np.intp]) -> Array:
+            return np.asarray(fn(v, bi_[i]).min(axis=0))
 
         out[bi_] = _last_feasible(sub, b_lo[bi_], b_hi[bi_], bf_lo[bi_], bf_hi[bi_], tol, max_iter)
     return out
@@ -575,7 +577,7 @@ def _pip_star(h: _Hand, P: _Problems, mcp: Array, o: CoupledOptions, near: Array
         if jb.size:
             k = np.argmax(change[jb], axis=1) + 1
             Kb = K.subset(jb)
-            pmax[jb] = _last_feasible(lambda x: _clearances(Kb, x).min(axis=0), X[jb, k], X[jb, k + 1], F[jb, k],
+            pmax[jb] = _last_feasible(lambda x, i: _clearances(Kb, x, i).min(axis=0), X[jb, k], X[jb, k + 1], F[jb, k],
                                       F[jb, k + 1], o.xtol_angle, o.max_iter)
         full = ok & ~has & ~to_hi
     need = np.flatnonzero(full)
