@@ -69,8 +69,10 @@ _GUESS_RIGHT = np.array([1e-9, 1e-6, 1e-3, 0.1])
 _MAX_RATIO = 0.95
 _SLOPE_MARGIN = 0.8
 #: Offsets (rad) of the probes around the boundary of a neighbouring MCP (:func:`_pip_star`'s ``near``):
-#: the boundary moves by about 1e-6 rad for the back step (speed only; else the full search).
-_NEAR_PROBES = np.array([-4e-5, -2e-5, -1e-5, -5e-6, 0.0, 5e-6, 1e-5, 2e-5, 4e-5])
+#: the boundary moves by 0 to 7e-6 rad (median 1.3e-6) for the back step; probes 0.5e-6 apart there
+#: make a bracket the Illinois search closes in one step (speed only; else the full search).
+_NEAR_PROBES = np.array([-4e-5, -1e-5, -1e-6, 0.0, 5e-7, 1e-6, 1.5e-6, 2e-6, 2.5e-6, 3e-6, 4e-6, 5e-6, 6e-6, 8e-6,
+                         1.5e-5, 4e-5])
 #: Floor of a projected link's squared length (m^2) in :func:`_seg` (a link along the axis: its start point).
 _TINY = 1e-300
 #: Resolution (rad) of :func:`_first_boundary`'s certification: a cell this narrow, feasible at both
