@@ -32,6 +32,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from grasp_common.calls import await_response
 from grasp_common.config import ConfigError, node_parameters, resolve
 
 STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -205,22 +206,7 @@ def call_with_resend(client: Any, executor: Any, request: Any, timeout: float, r
         if time.monotonic() >= deadline:
             return None
         time.sleep(0.02)
-    future = client.call_async(request)
-    resend = time.monotonic() + resend_after
-    try:
-        while not future.done():
-            now = time.monotonic()
-            if now >= deadline:
-                return None
-            if now >= resend:
-                client.remove_pending_request(future)
-                future = client.call_async(request)
-                resend = now + resend_after
-            executor.spin_once(timeout_sec=min(deadline, resend) - now)
-        return future.result()
-    finally:
-        if not future.done():
-            client.remove_pending_request(future)
+    return await_response(client, executor, request, deadline, resend_after)
 
 
 class ThreadSafeActionClient(ActionClient):

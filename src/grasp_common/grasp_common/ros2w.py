@@ -76,25 +76,18 @@ class Graph:
 
     def call(self, srv_type: Any, name: str, request: Any, timeout: float, resend_after: float = 0.0) -> Any:
         """Call a service; :class:`CliError` if it is not there or does not answer within ``timeout`` s."""
+        from grasp_common.calls import await_response
+
         client = self.node.create_client(srv_type, name)
         try:
             if not self.wait(client.service_is_ready, timeout):
                 raise CliError(f"service {name} not available within {timeout:g} s "
                                "(is the node running, with the same ROS_DOMAIN_ID?)")
-            future = client.call_async(request)
-            end = time.monotonic() + timeout
-            resend = time.monotonic() + resend_after if resend_after > 0 else math.inf
-            while not future.done():
-                now = time.monotonic()
-                if now >= end:
-                    client.remove_pending_request(future)
-                    raise CliError(f"service {name} did not answer within {timeout:g} s")
-                if now >= resend:
-                    client.remove_pending_request(future)
-                    future = client.call_async(request)
-                    resend = now + resend_after
-                self.executor.spin_once(timeout_sec=min(end, resend) - now)
-            return future.result()
+            response = await_response(client, self.executor, request, time.monotonic() + timeout,
+                                      resend_after if resend_after > 0 else math.inf)
+            if response is None:
+                raise CliError(f"service {name} did not answer within {timeout:g} s")
+            return response
         finally:
             self.node.destroy_client(client)
 
