@@ -57,6 +57,9 @@ BoolArray = NDArray[np.bool_]
 _BACK_STEP = 1e-6
 #: Points probed ahead per round by :func:`_first_boundary` (speed only: the result does not depend on it).
 _PROBES = 32
+#: At most this many problems left, :func:`_first_boundary` probes ``_FEW_DENSER`` times as densely (speed only).
+_FEW = 4
+_FEW_DENSER = 4
 #: Ratio of the geometric probes of :func:`_first_boundary` (speed only).
 _RATIO = 0.6
 #: Ratio of the probes past the secant's root (they bracket the boundary, need no certificate).
@@ -245,13 +248,14 @@ class _Turning:
     coef: Array
     links: int
     double: bool
+    acute: bool  # x stays inside (-pi/2, pi/2) (the joint's limits): cos x = sqrt(1 - sin^2 x)
 
     def subset(self, idx: NDArray[np.intp]) -> _Turning:
-        return _Turning(self.coef[:, idx], self.links, self.double)
+        return _Turning(self.coef[:, idx], self.links, self.double, self.acute)
 
 
 def _turning(h: _Hand, P: _Problems, links: tuple[int, ...], base: list[tuple[Array, Array]], x0: Array, y0: Array,
-             double: bool) -> _Turning:
+             double: bool, lim: tuple[float, float]) -> _Turning:
     """The links ``links`` (1: proximal, 2: middle, 3: distal) at the angles ``theta_j + x`` (``theta_j +
     2 x`` for the last where ``double``), ``base`` the sines and cosines of the ``theta_j``."""
     n = P.q01.shape[0]
@@ -266,7 +270,7 @@ def _turning(h: _Hand, P: _Problems, links: tuple[int, ...], base: list[tuple[Ar
         coef[3 * L + j] = a * (P.ca * co - P.srsa * so)
         coef[4 * L + j] = P.r + h.t[k]
     coef[5 * L], coef[5 * L + 1] = x0, y0
-    return _Turning(coef, L, double)
+    return _Turning(coef, L, double, -0.5 * math.pi < lim[0] and lim[1] < 0.5 * math.pi)
 
 
 def _clearances(K: _Turning, x: Array, idx: NDArray[np.intp] | None = None) -> Array:
@@ -276,7 +280,13 @@ def _clearances(K: _Turning, x: Array, idx: NDArray[np.intp] | None = None) -> A
     if x.ndim == 2:
         c = c[:, :, None]
     L = K.links
-    s, co = np.sin(x), np.cos(x)
+    s = np.sin(x)
+    if K.acute:  # one sine and a square root: cheaper than a cosine
+        co = np.multiply(s, s)
+        np.subtract(1.0, co, out=co)
+        np.sqrt(co, out=co)
+    else:
+        co = np.cos(x)
     out = np.empty((L,) + x.shape)
     X, Y = c[5 * L], c[5 * L + 1]
     U, V, t, tmp = (np.empty(x.shape) for _ in range(4))
@@ -318,13 +328,13 @@ def _mcp_links(h: _Hand, P: _Problems) -> _Turning:
     """The three links turning with the MCP, the PIP at its lower limit."""
     p0 = h.pip_lim[0]
     base = [(0.0, 1.0), (math.sin(p0), math.cos(p0)), (math.sin(2.0 * p0), math.cos(2.0 * p0))]
-    return _turning(h, P, (1, 2, 3), base, P.q01, P.q02, False)  # type: ignore[arg-type]
+    return _turning(h, P, (1, 2, 3), base, P.q01, P.q02, False, h.mcp_lim)  # type: ignore[arg-type]
 
 
 def _pip_links(h: _Hand, P: _Problems, sm: Array, cm: Array) -> _Turning:
     """The middle and distal links turning with the PIP (DIP = PIP) at the MCPs of sines and cosines ``sm, cm``."""
     u1, v1 = _w(P, sm, cm)
-    return _turning(h, P, (2, 3), [(sm, cm), (sm, cm)], P.q01 + h.a[0] * u1, P.q02 + h.a[0] * v1, True)
+    return _turning(h, P, (2, 3), [(sm, cm), (sm, cm)], P.q01 + h.a[0] * u1, P.q02 + h.a[0] * v1, True, h.pip_lim)
 
 
 def _last_feasible(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, hi: Array, f_lo: Array, f_hi: Array,
@@ -372,6 +382,28 @@ def _last_feasible(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, hi
     return out
 
 
+@lru_cache(maxsize=4)
+def _probe_layout(denser: int) -> tuple[int, Array, Array, Array, Array]:
+    """:func:`_first_boundary`'s probes of a round: their number and, as rows, the evenly spaced
+    probes' steps (of the spacing), the exponents of the geometric probes toward the root, the ratios
+    of those past it, the exponents toward a guess. ``denser`` > 1: as many times more probes over
+    the same spans, twice as far toward the root (few problems left: they cost time per round, not per probe)."""
+    g = _PROBES
+    g_right = g // 4
+    G = denser * g
+    deep = 2.0 if denser > 1 else 1.0
+    uni = np.arange(1, G + 1, dtype=float)[None, :] / denser
+    powers = np.arange(1, G - denser * g_right + 1, dtype=float)[None, :] * (deep / denser)  # toward the root from x
+    # from the root toward b
+    right = (_RIGHT_RATIO ** (np.arange(denser * g_right, 0, -1, dtype=float) * (deep / denser)))[None, :]
+    # from a guess: closer to it on both sides (a good guess is bracketed within _BRACKET_WIDTH at once)
+    k = G - _GUESS_RIGHT.size
+    powers_guess = np.arange(1, k + 1, dtype=float)[None, :] * ((g - _GUESS_RIGHT.size) / k)
+    for v in (uni, powers, right, powers_guess):
+        v.setflags(write=False)
+    return G, uni, powers, right, powers_guess
+
+
 def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, hi: Array, f_lo: Array, lipschitz: Array,
                     tol: float, max_iter: int, guess: Array | None = None) -> Array:
     """The end x of the feasible interval ``[lo, x]`` of ``fn >= 0`` (``fn(lo) >= 0``), within ``tol``.
@@ -403,13 +435,6 @@ def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, h
     the certificate is the same, so the result does not depend on the guess, only the rounds do.
     """
     g = _PROBES
-    g_right = g // 4
-    uni = np.arange(1, g + 1, dtype=float)[None, :]
-    powers = np.arange(1, g - g_right + 1, dtype=float)[None, :]  # toward the root from x
-    right = (_RIGHT_RATIO ** np.arange(g_right, 0, -1, dtype=float))[None, :]  # from the root toward b
-    # from a guess: closer to it on both sides (a good guess is bracketed within _BRACKET_WIDTH at once)
-    powers_guess = np.arange(1, g - _GUESS_RIGHT.size + 1, dtype=float)[None, :]
-    n_left, n_guess = powers.shape[1], powers_guess.shape[1]
     lk = np.asarray(lipschitz, float)[:, None, None]
     lmax = float(lk.max())
     out = hi.copy()
@@ -433,21 +458,29 @@ def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, h
             m = pos.size
             if m == 0:
                 break
-            X = np.empty((m, g + 1))
+            G, uni, powers, right, powers_guess = _probe_layout(_FEW_DENSER if m <= _FEW else 1)
+            n_left, n_guess = powers.shape[1], powers_guess.shape[1]
+            X = np.empty((m, G + 1))
             X[:, 0] = x
-            X[:, 1:] = np.minimum(x[:, None] + h[:, None] * uni, b[:, None])
-            if geo.any():
-                j: NDArray[np.intp] | slice = slice(None) if geo.all() else np.flatnonzero(geo)
+            all_geo = bool(geo.all())
+            if not all_geo:
+                X[:, 1:] = np.minimum(x[:, None] + h[:, None] * uni, b[:, None])
+            if all_geo or geo.any():
+                j: NDArray[np.intp] | slice = slice(None) if all_geo else np.flatnonzero(geo)
                 xj, bj, fj, fbj = x[j], b[j], fx[j], fb[j]
                 # > 0: fj >= 0 > fb; no infeasible point known yet: the slope toward the guess
                 sec = np.isfinite(fbj)
-                slope = np.where(sec, (fj - fbj) / (bj - xj), fj / (root[j] - xj))
+                all_sec = bool(sec.all())
+                if all_sec:
+                    slope = (fj - fbj) / (bj - xj)
+                else:
+                    slope = np.where(sec, (fj - fbj) / (bj - xj), fj / (root[j] - xj))
                 slope = np.where(np.isfinite(slope) & (slope > 0.0), slope, lmax)
                 c = np.minimum(np.maximum(xj + fj / slope, xj), bj)[:, None]  # the secant's root
                 # cells [c - e, c - rho e] are certified where fn falls at the secant's slope or more
                 q = _SLOPE_MARGIN * slope / lmax
                 rho = np.minimum(np.maximum((1.0 - q) / (1.0 + q), _RATIO), _MAX_RATIO)[:, None]
-                if sec.all():
+                if all_sec:
                     xs = xj[:, None]
                     X[j, 1:n_left + 1] = c - (c - xs) * rho ** powers
                     X[j, n_left + 1:] = c + (bj[:, None] - c) * right
@@ -460,7 +493,7 @@ def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, h
                         X[js, n_left + 1:] = cs + (bj[sec, None] - cs) * right
                     cg, xg = c[~sec], xj[~sec, None]
                     # the ratio that ends the chain half a bracket width before the guess
-                    rg = (0.5 * _BRACKET_WIDTH / np.maximum(cg - xg, _BRACKET_WIDTH)) ** (1.0 / powers_guess[0, -1])
+                    rg = (0.5 * _BRACKET_WIDTH / np.maximum(cg - xg, _BRACKET_WIDTH)) ** (1.0 / (g - _GUESS_RIGHT.size))
                     X[jg, 1:n_guess + 1] = cg - (cg - xg) * rg ** powers_guess
                     X[jg, n_guess + 1:] = cg + (bj[~sec, None] - cg) * _GUESS_RIGHT[None, :]
             Fk = np.empty((lk.shape[0],) + X.shape)
@@ -475,9 +508,9 @@ def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, h
             has = ~cert[rows, k]
             # certified to the last probe: done at hi, else move there (evenly spaced probes widen
             # again); else move to the start of the first cell not certified, to search it again
-            p = np.where(has, k, g)
+            p = np.where(has, k, G)
             xa, va, fxk = X[rows, p], F[rows, p], Fk[:, rows, p]
-            p1 = np.minimum(p + 1, g)
+            p1 = np.minimum(p + 1, G)
             xb, vb = X[rows, p1], F[rows, p1]
             neg = F < 0.0
             any_neg = has & neg.any(axis=1)
