@@ -817,16 +817,27 @@ class _Seen:
         self.q.append(np.stack([mcp.reshape(4, -1), pip.reshape(4, -1)]))
 
     def guess(self, d: Array) -> tuple[Array, Array]:
-        """(MCP, PIP) at placements ``d``, finger-major, interpolated linearly in d (NaN: nothing known)."""
+        """(MCP, PIP) at placements ``d``, finger-major, interpolated in d (NaN: nothing known): the MCP
+        linearly (it only tempers the closed form of :func:`_mcp_bound`), the PIP quadratically through the
+        three known placements around each (linearly where only two are known)."""
         D, Q = np.concatenate(self.d), np.concatenate(self.q, axis=2)
         order = np.argsort(D, kind="stable")
         D, Q = D[order], Q[:, :, order]
+        first = np.r_[True, D[1:] > D[:-1]]  # a placement seen again (a zoom's centre): once
+        D, Q = D[first], Q[:, :, first]
         out = np.full((2, 4, d.shape[0]), np.nan)
         for j in range(2):
             for k in range(4):
                 ok = np.isfinite(Q[j, k])
-                if ok.sum() >= 2:
-                    out[j, k] = np.interp(d, D[ok], Q[j, k, ok])
+                Dk, Qk = D[ok], Q[j, k, ok]
+                if j == 1 and Dk.size >= 3:
+                    i = np.clip(np.searchsorted(Dk, d), 1, Dk.size - 2)
+                    x0, x1, x2, y0, y1, y2 = Dk[i - 1], Dk[i], Dk[i + 1], Qk[i - 1], Qk[i], Qk[i + 1]
+                    out[j, k] = (y0 * (d - x1) * (d - x2) / ((x0 - x1) * (x0 - x2))
+                                 + y1 * (d - x0) * (d - x2) / ((x1 - x0) * (x1 - x2))
+                                 + y2 * (d - x0) * (d - x1) / ((x2 - x0) * (x2 - x1)))
+                elif Dk.size >= 2:
+                    out[j, k] = np.interp(d, Dk, Qk)
         return out[0].reshape(-1), out[1].reshape(-1)
 
 
