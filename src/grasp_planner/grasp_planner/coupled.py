@@ -34,7 +34,10 @@ How the optimum is found (design note, "The coupled formulation"):
   (``coupled_zoom_points`` points between the neighbours, repeated) until the spacing is below
   ``coupled_xtol_d``: the search converges on d, not on f. Alpha free: the same on the 2-D grid.
 
-Everything is vectorized over problems (finger x placement); pure numpy.
+Everything is vectorized over problems (finger x placement); pure numpy. A plan is some 40 such
+evaluations in sequence on arrays of 100-5,000 points, so its time is numpy's per-operation cost:
+each search precomputes its links' coefficients once (:class:`_Turning`), an evaluation reuses its
+work arrays, and the searches carry only the problems still open.
 """
 
 from __future__ import annotations
@@ -203,34 +206,30 @@ def _seg(x: Array, y: Array, vx: Array, vy: Array) -> Array:
     return out
 
 
-def _links(h: _Hand, P: _Problems, sc1: tuple[Array, Array], sc2: tuple[Array, Array],
-           sc3: tuple[Array, Array]) -> tuple[list[tuple[Array, Array]], list[Array]]:
-    """Projected joint points MCP, PIP, DIP, TIP and the three link clearances, from the sines and
-    cosines of the links' angles ``mcp``, ``mcp + pip``, ``mcp + 2 pip``."""
-    a1, a2, a3 = h.a
-    _, t1, t2, t3 = h.t
-    x0, y0 = P.q01, P.q02
-    u1, v1 = _w(P, *sc1)
-    u2, v2 = _w(P, *sc2)
-    u3, v3 = _w(P, *sc3)
-    u1, v1, u2, v2, u3, v3 = a1 * u1, a1 * v1, a2 * u2, a2 * v2, a3 * u3, a3 * v3
-    x1, y1 = x0 + u1, y0 + v1
-    x2, y2 = x1 + u2, y1 + v2
-    c = [_seg(x0, y0, u1, v1) - (P.r + t1), _seg(x1, y1, u2, v2) - (P.r + t2), _seg(x2, y2, u3, v3) - (P.r + t3)]
-    return [(x0, y0), (x1, y1), (x2, y2), (x2 + u3, y2 + v3)], c
-
-
 def _add(sa: Array | float, ca: Array | float, sb: Array | float, cb: Array | float) -> tuple[Array, Array]:
     """sin and cos of a + b from those of a and b."""
     return sa * cb + ca * sb, ca * cb - sa * sb  # type: ignore[return-value]
 
 
-def _chain(h: _Hand, P: _Problems, mcp: Array, pip: Array) -> tuple[list[tuple[Array, Array]], Array]:
-    """Projected joint points MCP, PIP, DIP, TIP and the three link clearances (3, n)."""
+def _points(h: _Hand, P: _Problems, mcp: Array, pip: Array) -> tuple[list[tuple[Array, Array]], list[tuple[Array, Array]]]:
+    """Projected joint points MCP, PIP, DIP, TIP and the links' projected vectors."""
     sm, cm, sp, cp = np.sin(mcp), np.cos(mcp), np.sin(pip), np.cos(pip)
     s2, c2 = _add(sm, cm, sp, cp)
-    pts, c = _links(h, P, (sm, cm), (s2, c2), _add(s2, c2, sp, cp))
-    return pts, np.stack(c)
+    a1, a2, a3 = h.a
+    x0, y0 = P.q01, P.q02
+    u1, v1 = _w(P, sm, cm)
+    u2, v2 = _w(P, s2, c2)
+    u3, v3 = _w(P, *_add(s2, c2, sp, cp))
+    u1, v1, u2, v2, u3, v3 = a1 * u1, a1 * v1, a2 * u2, a2 * v2, a3 * u3, a3 * v3
+    x1, y1 = x0 + u1, y0 + v1
+    x2, y2 = x1 + u2, y1 + v2
+    return [(x0, y0), (x1, y1), (x2, y2), (x2 + u3, y2 + v3)], [(u1, v1), (u2, v2), (u3, v3)]
+
+
+def _chain(h: _Hand, P: _Problems, mcp: Array, pip: Array) -> tuple[list[tuple[Array, Array]], Array]:
+    """Projected joint points MCP, PIP, DIP, TIP and the three link clearances (3, n)."""
+    pts, vec = _points(h, P, mcp, pip)
+    return pts, np.stack([_seg(*pts[k], *vec[k]) - (P.r + h.t[k + 1]) for k in range(3)])
 
 
 @dataclass(frozen=True, eq=False)
@@ -646,7 +645,7 @@ def _dip_distance(h: _Hand, P: _Problems, mcp: Array, pip: Array) -> Array:
 def _cost(h: _Hand, P: _Problems, mcp: Array, o: CoupledOptions) -> Array:
     """``D_PIP + D_DIP`` at ``mcp`` with the best PIP (``inf`` where none is feasible)."""
     pip, ok = _pip_star(h, P, mcp, o)
-    pts, _ = _chain(h, P, mcp, pip)
+    pts, _ = _points(h, P, mcp, pip)
     v = np.hypot(*pts[1]) + np.hypot(*pts[2])
     return np.where(ok, v, np.inf)
 
@@ -726,7 +725,7 @@ def solve_fingers(hand: HandModel, d: Array, alpha: Array, r: Array, o: CoupledO
     pip_bk, ok_bk = _pip_star(h, P, back, o, near=pip_at)
     P2 = _subset(P, np.concatenate([np.arange(n), np.arange(n)]))
     m2, pip2, ok2 = np.concatenate([mmax, back]), np.concatenate([pip_at, pip_bk]), np.concatenate([ok_at, ok_bk])
-    pts2, _ = _chain(h, P2, m2, pip2)
+    pts2, _ = _points(h, P2, m2, pip2)
     cost2 = np.where(ok2, np.hypot(*pts2[1]) + np.hypot(*pts2[2]), np.inf)
     at, behind = cost2[:n], cost2[n:]
     interior = ok & (behind < at) & (mmax > mlo)
@@ -881,8 +880,9 @@ def minimize_coupled(hand: HandModel, fingers: tuple[str, ...], r: float, alpha:
     h = _hand(hand)
     m = D.size
     w = np.array([1.0 if f in fingers else 0.0 for f in LONG_FINGERS])
-    mm, okm = _mcp_bound(h, _problems(h, Dg, Ag, Rg), o)
-    pts1, _ = _chain(h, _problems(h, Dg, Ag, Rg), mm, np.full(4 * m, h.pip_lim[0]))
+    Pg = _problems(h, Dg, Ag, Rg)
+    mm, okm = _mcp_bound(h, Pg, o)
+    pts1, _ = _points(h, Pg, mm, np.full(4 * m, h.pip_lim[0]))
     D1 = sum(np.hypot(x, y) for x, y in pts1[:3])
     F = np.where(okm.reshape(4, -1).all(axis=0), w @ (D1 - 3.0 * np.tile(Rg, 4)).reshape(4, -1), np.inf)
     LB = lower_bound(hand, fingers, Dg, Ag, Rg)
