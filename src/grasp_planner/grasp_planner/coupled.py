@@ -57,6 +57,8 @@ Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 #: Relative step (of the joint's range) used to test whether the objective still falls inside a bound.
+#: The MCP's guess from neighbouring placements replaces the closed form only this far (rad) before it (speed only).
+_NEIGHBOUR_BEFORE = 3e-2
 _BACK_STEP = 1e-6
 #: Points probed ahead per round by :func:`_first_boundary` (speed only: the result does not depend on it).
 _PROBES = 32
@@ -693,7 +695,11 @@ def _mcp_bound(h: _Hand, P: _Problems, o: CoupledOptions, guess: Array | None = 
         Q = _subset(P, need)
         g0 = _proximal_contact(h, Q, lo[need], hi[need])  # exact where the proximal link limits
         if guess is not None:
-            g0 = np.fmin(g0, guess[need])
+            # the neighbours' boundary where it lies clearly before the proximal contact (another link
+            # limits there) or there is none, else the closed form (exact where the proximal link limits;
+            # the interpolation errs by up to 1e-3 rad on the grid's spacing)
+            gn = guess[need]
+            g0 = np.where(np.isnan(g0) | (gn < g0 - _NEIGHBOUR_BEFORE), gn, g0)
         # per radian of the MCP link k's points move by at most a1 + ... + ak
         mmax[need] = _first_boundary(partial(_clearances, K.subset(need)), lo[need], hi[need], ck_lo[:, need], np.cumsum(h.a), o.xtol_angle,
                                      o.max_iter, g0)
