@@ -398,8 +398,8 @@ def _probe_layout(denser: int) -> tuple[int, Array, Array, Array, Array]:
     # from the root toward b
     right = (_RIGHT_RATIO ** (np.arange(denser * g_right, 0, -1, dtype=float) * (deep / denser)))[None, :]
     # from a guess: closer to it on both sides (a good guess is bracketed within _BRACKET_WIDTH at once)
-    k = G - _GUESS_RIGHT.size
-    powers_guess = np.arange(1, k + 1, dtype=float)[None, :] * ((g - _GUESS_RIGHT.size) / k)
+    k = G - _GUESS_RIGHT.size - 2  # and two probes at the guess -+ 0.4 tol
+    powers_guess = np.arange(1, k + 1, dtype=float)[None, :] * ((g - _GUESS_RIGHT.size - 2) / k)
     for v in (uni, powers, right, powers_guess):
         v.setflags(write=False)
     return G, uni, powers, right, powers_guess
@@ -432,7 +432,8 @@ def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, h
     contact tolerance.
 
     ``guess`` (NaN: none): where the boundary is expected (a neighbouring problem's). The first
-    round's probes then crowd geometrically toward it from both sides, as toward a secant's root;
+    round's probes then crowd geometrically toward it from both sides, as toward a secant's root,
+    with two at the guess -+ 0.4 ``tol`` (an exact guess: bracketed within ``tol``, no root search);
     the certificate is the same, so the result does not depend on the guess, only the rounds do.
     """
     g = _PROBES
@@ -494,9 +495,14 @@ def _first_boundary(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, h
                         X[js, n_left + 1:] = cs + (bj[sec, None] - cs) * right
                     cg, xg = c[~sec], xj[~sec, None]
                     # the ratio that ends the chain half a bracket width before the guess
-                    rg = (0.5 * _BRACKET_WIDTH / np.maximum(cg - xg, _BRACKET_WIDTH)) ** (1.0 / (g - _GUESS_RIGHT.size))
-                    X[jg, 1:n_guess + 1] = cg - (cg - xg) * rg ** powers_guess
-                    X[jg, n_guess + 1:] = cg + (bj[~sec, None] - cg) * _GUESS_RIGHT[None, :]
+                    rg = (0.5 * _BRACKET_WIDTH / np.maximum(cg - xg, _BRACKET_WIDTH)) ** (1.0 / (g - _GUESS_RIGHT.size - 2))
+                    chain = cg - (cg - xg) * rg ** powers_guess
+                    right_g = cg + (bj[~sec, None] - cg) * _GUESS_RIGHT[None, :]
+                    X[jg, 1:n_guess + 1] = chain
+                    # an exact guess brackets the boundary within tol at once (no root search left)
+                    X[jg, n_guess + 1] = np.maximum(cg[:, 0] - 0.4 * tol, chain[:, -1])
+                    X[jg, n_guess + 2] = np.minimum(cg[:, 0] + 0.4 * tol, right_g[:, 0])
+                    X[jg, n_guess + 3:] = right_g
             Fk = np.empty((lk.shape[0],) + X.shape)
             Fk[:, :, 0] = fxk
             Fk[:, :, 1:] = fn(X[:, 1:], pos)
