@@ -255,21 +255,20 @@ class _Turning:
         return _Turning(self.coef[:, idx], self.links, self.double, self.acute)
 
 
-def _turning(h: _Hand, P: _Problems, links: tuple[int, ...], base: list[tuple[Array, Array]], x0: Array, y0: Array,
+def _turning(h: _Hand, P: _Problems, links: tuple[int, ...], so: Array, co: Array, x0: Array, y0: Array,
              double: bool, lim: tuple[float, float]) -> _Turning:
     """The links ``links`` (1: proximal, 2: middle, 3: distal) at the angles ``theta_j + x`` (``theta_j +
-    2 x`` for the last where ``double``), ``base`` the sines and cosines of the ``theta_j``."""
-    n = P.q01.shape[0]
+    2 x`` for the last where ``double``), ``so, co`` (L or 1, n or 1): the sines and cosines of the ``theta_j``."""
     L = len(links)
-    coef = np.empty((5 * L + 2, n))
-    for j, (k, (so, co)) in enumerate(zip(links, base, strict=True)):
-        a = h.a[k - 1]
-        # a w(theta_j + x): sin = so C + co S, cos = co C - so S
-        coef[j] = a * P.cr * co
-        coef[L + j] = -a * (P.ca * so + P.srsa * co)
-        coef[2 * L + j] = a * P.cr * so
-        coef[3 * L + j] = a * (P.ca * co - P.srsa * so)
-        coef[4 * L + j] = P.r + h.t[k]
+    a = np.array([h.a[k - 1] for k in links])[:, None]
+    coef = np.empty((5 * L + 2, P.q01.shape[0]))
+    # a w(theta_j + x): sin = so C + co S, cos = co C - so S
+    acr = a * P.cr
+    coef[:L] = acr * co
+    coef[L:2 * L] = -a * (P.ca * so + P.srsa * co)
+    coef[2 * L:3 * L] = acr * so
+    coef[3 * L:4 * L] = a * (P.ca * co - P.srsa * so)
+    coef[4 * L:5 * L] = P.r + np.array([h.t[k] for k in links])[:, None]
     coef[5 * L], coef[5 * L + 1] = x0, y0
     return _Turning(coef, L, double, -0.5 * math.pi < lim[0] and lim[1] < 0.5 * math.pi)
 
@@ -328,14 +327,15 @@ def _seg_into(x: Array, y: Array, vx: Array, vy: Array, t: Array, tmp: Array, ou
 def _mcp_links(h: _Hand, P: _Problems) -> _Turning:
     """The three links turning with the MCP, the PIP at its lower limit."""
     p0 = h.pip_lim[0]
-    base = [(0.0, 1.0), (math.sin(p0), math.cos(p0)), (math.sin(2.0 * p0), math.cos(2.0 * p0))]
-    return _turning(h, P, (1, 2, 3), base, P.q01, P.q02, False, h.mcp_lim)  # type: ignore[arg-type]
+    so = np.array([[0.0], [math.sin(p0)], [math.sin(2.0 * p0)]])
+    co = np.array([[1.0], [math.cos(p0)], [math.cos(2.0 * p0)]])
+    return _turning(h, P, (1, 2, 3), so, co, P.q01, P.q02, False, h.mcp_lim)
 
 
 def _pip_links(h: _Hand, P: _Problems, sm: Array, cm: Array) -> _Turning:
     """The middle and distal links turning with the PIP (DIP = PIP) at the MCPs of sines and cosines ``sm, cm``."""
     u1, v1 = _w(P, sm, cm)
-    return _turning(h, P, (2, 3), [(sm, cm), (sm, cm)], P.q01 + h.a[0] * u1, P.q02 + h.a[0] * v1, True, h.pip_lim)
+    return _turning(h, P, (2, 3), sm[None, :], cm[None, :], P.q01 + h.a[0] * u1, P.q02 + h.a[0] * v1, True, h.pip_lim)
 
 
 def _last_feasible(fn: Callable[[Array, NDArray[np.intp]], Array], lo: Array, hi: Array, f_lo: Array, f_hi: Array,
