@@ -231,7 +231,12 @@ def _points(h: _Hand, P: _Problems, mcp: Array, pip: Array) -> tuple[list[tuple[
 def _chain(h: _Hand, P: _Problems, mcp: Array, pip: Array) -> tuple[list[tuple[Array, Array]], Array]:
     """Projected joint points MCP, PIP, DIP, TIP and the three link clearances (3, n)."""
     pts, vec = _points(h, P, mcp, pip)
-    return pts, np.stack([_seg(*pts[k], *vec[k]) - (P.r + h.t[k + 1]) for k in range(3)])
+    return pts, _link_clearances(h, P, pts, vec)
+
+
+def _link_clearances(h: _Hand, P: _Problems, pts: list[tuple[Array, Array]], vec: list[tuple[Array, Array]]) -> Array:
+    """The three link clearances (3, n) from :func:`_points`' points and vectors."""
+    return np.stack([_seg(*pts[k], *vec[k]) - (P.r + h.t[k + 1]) for k in range(3)])
 
 
 @dataclass(frozen=True, eq=False)
@@ -629,9 +634,8 @@ def _pip_star(h: _Hand, P: _Problems, mcp: Array, o: CoupledOptions, near: Array
                                      None if guess is None else guess[need])
     # D_DIP falls toward the bound? Else its (unimodal) minimum lies inside: k-section search.
     back = pmax - _BACK_STEP * (phi - plo)
-    d2 = _dip_distance(h, _subset(P, np.concatenate([np.arange(n), np.arange(n)])), np.concatenate([mcp, mcp]),
-                       np.concatenate([pmax, back]))
-    inner = np.flatnonzero(ok & (d2[n:] < d2[:n]) & (pmax > plo))
+    d2 = _dip_distance(h, P, mcp, np.stack([pmax, back]))  # (2, n): at the bound, behind it
+    inner = np.flatnonzero(ok & (d2[1] < d2[0]) & (pmax > plo))
     if inner.size:
         Q = _subset(P, inner)
         m_ = mcp[inner]
@@ -735,18 +739,16 @@ def solve_fingers(hand: HandModel, d: Array, alpha: Array, r: Array, o: CoupledO
     back = mmax - _BACK_STEP * (mhi - mlo)
     pip_at, ok_at = _pip_star(h, P, mmax, o, guess=None if guess is None else guess[1], clear_lo=ok)
     pip_bk, ok_bk = _pip_star(h, P, back, o, near=pip_at)
-    P2 = _subset(P, np.concatenate([np.arange(n), np.arange(n)]))
-    m2, pip2, ok2 = np.concatenate([mmax, back]), np.concatenate([pip_at, pip_bk]), np.concatenate([ok_at, ok_bk])
-    pts2, _ = _points(h, P2, m2, pip2)
-    cost2 = np.where(ok2, np.hypot(*pts2[1]) + np.hypot(*pts2[2]), np.inf)
-    at, behind = cost2[:n], cost2[n:]
+    pts2, vec2 = _points(h, P, np.stack([mmax, back]), np.stack([pip_at, pip_bk]))  # (2, n): at, behind
+    cost2 = np.where(np.stack([ok_at, ok_bk]), np.hypot(*pts2[1]) + np.hypot(*pts2[2]), np.inf)
+    at, behind = cost2
     interior = ok & (behind < at) & (mmax > mlo)
     skipped = np.zeros(n, bool)
     if skip_inner is not None:
         skipped = interior & skip_inner
         interior &= ~skip_inner
     inner = np.nonzero(interior)[0]
-    mcp, pip, ok_p = mmax, pip2[:n], ok2[:n]
+    mcp, pip, ok_p = mmax, pip_at, ok_at
     if inner.size:
         Q = _subset(P, inner)
         mcp = mmax.copy()
@@ -754,7 +756,10 @@ def solve_fingers(hand: HandModel, d: Array, alpha: Array, r: Array, o: CoupledO
                                o.max_iter)
         pip, ok_p = pip.copy(), ok_p.copy()
         pip[inner], ok_p[inner] = _pip_star(h, Q, mcp[inner], o)
-    pts, clear = _chain(h, P, mcp, pip)
+        pts, clear = _chain(h, P, mcp, pip)
+    else:  # the postures at the bound, evaluated above
+        pts = [(x if x.ndim == 1 else x[0], y if y.ndim == 1 else y[0]) for x, y in pts2]
+        clear = _link_clearances(h, P, pts, [(u[0], v[0]) for u, v in vec2])
     D = np.stack([np.hypot(x, y) for x, y in pts])
     return FingerSolution(mcp, pip, D, clear, ok & ok_p, skipped)
 
