@@ -241,6 +241,25 @@ def test_proximal_contact_closed_form_equals_the_certified_search(r: float, alph
     assert np.all(closed[fin] >= cert[fin] - 1e-9)
 
 
+@pytest.mark.parametrize("r, alpha", [(0.0224, 0.0), (0.0158, 0.0), (0.035, math.radians(15.0)),
+                                      (0.013, math.radians(-20.0))])
+def test_every_links_contact_equation_gives_the_certified_boundary(r: float, alpha: float) -> None:
+    # With the PIP at its lower limit each contact (a joint at its links' distance, a link's line with its
+    # foot on the link) is a trigonometric polynomial of degree 2 in the MCP; the first of their roots is
+    # the search's boundary wherever a link touches before the MCP's limit, whichever link it is.
+    coupled, h, P, lo, hi = _mcp_problems(r, alpha)
+    K = coupled._mcp_links(h, P)
+    cert = coupled._first_boundary(lambda x, i: coupled._clearances(K, x, i), lo, hi, coupled._clearances(K, lo),
+                                   np.cumsum(h.a), 1e-12, 100)
+    closed = coupled._mcp_contacts(K, h.mcp_lim[0], h.mcp_lim[1])
+    touches = cert < hi
+    limiting = np.argmin(np.abs(coupled._clearances(K, cert)), axis=0)
+    assert touches.sum() >= 20 and np.unique(limiting[touches]).size >= 2  # not only the proximal link
+    assert np.all(np.isfinite(closed[touches]))
+    assert np.max(np.abs(closed[touches] - cert[touches])) < 1e-9
+    assert np.all(np.isnan(closed[~touches]) | (closed[~touches] >= hi[~touches] - 1e-9))
+
+
 def test_the_guess_does_not_change_the_boundary() -> None:
     # The certificate decides: a wrong guess (too early, too late, off the range) costs rounds only.
     coupled, h, P, lo, hi = _mcp_problems(0.0224, 0.1)

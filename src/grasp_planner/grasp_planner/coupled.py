@@ -23,8 +23,9 @@ How the optimum is found (design note, "The coupled formulation"):
   feasible interval from the lower limit: probes whose cells a Lipschitz bound of each link's
   clearance certifies feasible (:func:`_first_boundary`; a split feasible set is never jumped over),
   then a bracketing Illinois root search to ``coupled_xtol_angle``. The probes start crowded around a
-  guess where one is known (the proximal link's contact in closed form, :func:`_proximal_contact`;
-  neighbouring placements' postures in the zoom): fewer rounds, the same certificate and result.
+  guess where one is known (on the grid every link's contact from its equation, :func:`_mcp_contacts`;
+  in the zoom the proximal link's in closed form, :func:`_proximal_contact`, and neighbouring
+  placements' postures): fewer rounds, the same certificate and result.
   The boundary point is checked: where the objective still falls when the joint is moved back from
   it (a stationary point inside), the joint is found by a k-section search instead, so interior
   optima are found too.
@@ -59,6 +60,9 @@ BoolArray = NDArray[np.bool_]
 #: Relative step (of the joint's range) used to test whether the objective still falls inside a bound.
 #: The MCP's guess from neighbouring placements replaces the closed form only this far (rad) before it (speed only).
 _NEIGHBOUR_BEFORE = 3e-2
+#: Points at which :func:`_mcp_contacts` samples its equations, and its Newton steps (speed only).
+_CONTACT_SAMPLES = 32
+_CONTACT_NEWTON = 3
 _BACK_STEP = 1e-6
 #: Points probed ahead per round by :func:`_first_boundary` (speed only: the result does not depend on it).
 _PROBES = 32
@@ -662,6 +666,78 @@ def _cost(h: _Hand, P: _Problems, mcp: Array, o: CoupledOptions) -> Array:
     return np.where(ok, v, np.inf)
 
 
+@lru_cache(maxsize=8)
+def _contact_samples(lo: float, hi: float) -> tuple[Array, Array]:
+    """:func:`_mcp_contacts`' sample angles and the rows 1, cos, sin, cos 2x, sin 2x of a trigonometric
+    polynomial of degree 2 at them."""
+    th = lo + (hi - lo) * np.arange(_CONTACT_SAMPLES + 1) / _CONTACT_SAMPLES
+    T = np.stack([np.ones_like(th), np.cos(th), np.sin(th), np.cos(2.0 * th), np.sin(2.0 * th)])
+    th.setflags(write=False)
+    T.setflags(write=False)
+    return th, T
+
+
+def _mcp_contacts(K: _Turning, lo: float, hi: float) -> Array:
+    """The first MCP in (lo, hi) at which a link touches the object, the PIP at its lower limit (NaN:
+    none found), from closed-form contact equations: a guess for :func:`_mcp_bound` (its certificate decides).
+
+    With the PIP fixed the finger turns rigidly: every point is ``p + S alpha + C beta`` and every link's
+    vector ``D = S a + C b`` (``S, C`` = sin, cos of the MCP; :class:`_Turning`'s coefficients). A joint
+    (PIP, DIP, TIP) at the distance R of its links: ``|p + S alpha + C beta|^2 = R^2``; a link's line at
+    its distance: ``cross(Q, D)^2 = R^2 |D|^2``, ``cross(Q, D)`` being ``cross(p, D)`` plus a constant (a
+    rotation keeps cross products). Both are trigonometric polynomials of degree 2 in the MCP: the first
+    sign change of each among :data:`_CONTACT_SAMPLES` points is polished by Newton's method; a line's root
+    counts where the foot of the perpendicular lies on the link.
+    """
+    c = K.coef
+    L = K.links
+    Au, Av, Bu, Bv, R = c[:L], c[L:2 * L], c[2 * L:3 * L], c[3 * L:4 * L], c[4 * L:5 * L]
+    px, py = c[5 * L], c[5 * L + 1]
+    # alpha_j, beta_j of the links' start points (j = L: the tip)
+    zero = np.zeros((1, px.shape[0]))
+    ax, ay = np.concatenate([zero, np.cumsum(Au, axis=0)]), np.concatenate([zero, np.cumsum(Av, axis=0)])
+    bx, by = np.concatenate([zero, np.cumsum(Bu, axis=0)]), np.concatenate([zero, np.cumsum(Bv, axis=0)])
+    # the joints PIP .. TIP (rows 1..L), at the larger distance of the links they join
+    ex, ey, fx, fy = ax[1:], ay[1:], bx[1:], by[1:]
+    Rj = np.maximum(R, np.concatenate([R[1:], R[-1:]]))
+    pa, pb = px * ex + py * ey, px * fx + py * fy
+    aa, bb, ab = ex * ex + ey * ey, fx * fx + fy * fy, ex * fx + ey * fy
+    joint = [px * px + py * py + 0.5 * (aa + bb) - Rj * Rj, 2.0 * pb, 2.0 * pa, 0.5 * (bb - aa), ab]
+    # the links' lines (rows 0..L-1)
+    k0 = 0.5 * ((ax[:-1] * Av - ay[:-1] * Au) + (bx[:-1] * Bv - by[:-1] * Bu))
+    ka, kb = px * Av - py * Au, px * Bv - py * Bu
+    R2 = R * R
+    aa, bb, ab = Au * Au + Av * Av, Bu * Bu + Bv * Bv, Au * Bu + Av * Bv
+    line = [k0 * k0 + 0.5 * (ka * ka + kb * kb) - 0.5 * R2 * (aa + bb), 2.0 * k0 * kb, 2.0 * k0 * ka,
+            0.5 * (kb * kb - ka * ka) - 0.5 * R2 * (bb - aa), ka * kb - R2 * ab]
+    coef = np.stack([np.concatenate([u, v]) for u, v in zip(joint, line, strict=True)])  # (5, 2 L, n)
+    c0, c1, s1, c2, s2 = coef
+    th, T = _contact_samples(lo, hi)
+    g = np.tensordot(T, coef, axes=(0, 0))  # (samples, 2 L, n)
+    neg = g < 0.0
+    change = ~neg[:-1] & neg[1:]
+    k = np.argmax(change, axis=0)
+    a, b = th[k], th[k + 1]
+    ga, gb = np.take_along_axis(g, k[None], 0)[0], np.take_along_axis(g, k[None] + 1, 0)[0]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        x = a - ga * (b - a) / (gb - ga)
+        for _ in range(_CONTACT_NEWTON):
+            sn, cs = np.sin(x), np.cos(x)
+            sn2, cs2 = 2.0 * sn * cs, (cs - sn) * (cs + sn)
+            x = np.minimum(np.maximum(x - (c0 + c1 * cs + s1 * sn + c2 * cs2 + s2 * sn2)
+                                      / (s1 * cs - c1 * sn + 2.0 * (s2 * cs2 - c2 * sn2)), a), b)
+        sn, cs = np.sin(x), np.cos(x)
+        # a line's foot on its link: -(Q . D) / |D|^2 in [0, 1]
+        l_ = slice(L, 2 * L)
+        Qx, Qy = px + sn[l_] * ax[:-1] + cs[l_] * bx[:-1], py + sn[l_] * ay[:-1] + cs[l_] * by[:-1]
+        Dx, Dy = sn[l_] * Au + cs[l_] * Bu, sn[l_] * Av + cs[l_] * Bv
+        foot = -(Qx * Dx + Qy * Dy) / (Dx * Dx + Dy * Dy)
+    ok: BoolArray = np.asarray(change.any(axis=0))
+    ok[l_] &= (foot >= 0.0) & (foot <= 1.0)
+    x = np.where(ok, x, np.inf).min(axis=0)
+    return np.where(np.isfinite(x), x, np.nan)
+
+
 def _proximal_contact(h: _Hand, P: _Problems, lo: Array, hi: Array) -> Array:
     """The first MCP in (lo, hi) at which the proximal link's segment touches the object along its
     length (NaN: none), in closed form: a guess for :func:`_mcp_bound` (its certificate decides).
@@ -702,16 +778,17 @@ def _mcp_bound(h: _Hand, P: _Problems, o: CoupledOptions, guess: Array | None = 
     mmax = lo.copy()
     need = np.nonzero(ok)[0]
     if need.size:
-        Q = _subset(P, need)
-        g0 = _proximal_contact(h, Q, lo[need], hi[need])  # exact where the proximal link limits
-        if guess is not None:
-            # the neighbours' boundary where it lies clearly before the proximal contact (another link
-            # limits there) or there is none, else the closed form (exact where the proximal link limits;
-            # the interpolation errs by up to 1e-3 rad on the grid's spacing)
+        Kn = K.subset(need)
+        if guess is None:  # every link's contact (the grid: a third of its bounds are not the proximal link's)
+            g0 = _mcp_contacts(Kn, mlo, mhi)
+        else:
+            # the zoom: the proximal link's contact (its bound almost always; cheaper), else the
+            # neighbours' boundary where that lies clearly before it or there is none
+            g0 = _proximal_contact(h, _subset(P, need), lo[need], hi[need])
             gn = guess[need]
             g0 = np.where(np.isnan(g0) | (gn < g0 - _NEIGHBOUR_BEFORE), gn, g0)
         # per radian of the MCP link k's points move by at most a1 + ... + ak
-        mmax[need] = _first_boundary(partial(_clearances, K.subset(need)), lo[need], hi[need], ck_lo[:, need], np.cumsum(h.a), o.xtol_angle,
+        mmax[need] = _first_boundary(partial(_clearances, Kn), lo[need], hi[need], ck_lo[:, need], np.cumsum(h.a), o.xtol_angle,
                                      o.max_iter, g0)
     return mmax, ok
 
