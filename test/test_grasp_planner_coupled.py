@@ -260,6 +260,27 @@ def test_every_links_contact_equation_gives_the_certified_boundary(r: float, alp
     assert np.all(np.isnan(closed[~touches]) | (closed[~touches] >= hi[~touches] - 1e-9))
 
 
+@pytest.mark.parametrize("r, alpha", [(0.0224, 0.0), (0.035, math.radians(15.0)), (0.013, math.radians(-20.0))])
+def test_the_middle_and_distal_links_contact_equations_give_the_certified_pip_boundary(r: float, alpha: float) -> None:
+    # At the MCP bound the PIP's boundary is a contact of the middle link (line or DIP) or the distal link
+    # (line or TIP); their equations' first root (sampled, Newton-polished) is the certified search's.
+    coupled, h, P, _, _ = _mcp_problems(r, alpha)
+    Km = coupled._mcp_links(h, P)
+    lo_m = np.full(P.q01.size, h.mcp_lim[0])
+    mcp = coupled._first_boundary(lambda x, i: coupled._clearances(Km, x, i), lo_m, np.full(P.q01.size, h.mcp_lim[1]),
+                                  coupled._clearances(Km, lo_m), np.cumsum(h.a), 1e-12, 100)
+    K = coupled._pip_links(h, P, np.sin(mcp), np.cos(mcp))
+    lo, hi = np.full(mcp.size, h.pip_lim[0]), np.full(mcp.size, h.pip_lim[1])
+    f_lo = coupled._clearances(K, lo)
+    cert = coupled._first_boundary(lambda x, i: coupled._clearances(K, x, i), lo, hi, f_lo,
+                                   np.array([h.a[1], h.a[1] + 2.0 * h.a[2]]), 1e-12, 100)
+    closed = coupled._pip_contacts(K, h.pip_lim[0], h.pip_lim[1])
+    touches = (f_lo.min(axis=0) > 1e-9) & (cert < hi)
+    assert touches.sum() >= 20
+    hit = np.abs(closed[touches] - cert[touches]) < 1e-9
+    assert hit.mean() >= 0.95  # a guess: two Newton steps leave a few off (the search still finds them)
+
+
 def test_the_guess_does_not_change_the_boundary() -> None:
     # The certificate decides: a wrong guess (too early, too late, off the range) costs rounds only.
     coupled, h, P, lo, hi = _mcp_problems(0.0224, 0.1)

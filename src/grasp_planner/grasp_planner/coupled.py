@@ -23,9 +23,9 @@ How the optimum is found (design note, "The coupled formulation"):
   feasible interval from the lower limit: probes whose cells a Lipschitz bound of each link's
   clearance certifies feasible (:func:`_first_boundary`; a split feasible set is never jumped over),
   then a bracketing Illinois root search to ``coupled_xtol_angle``. The probes start crowded around a
-  guess where one is known (on the grid every link's contact from its equation, :func:`_mcp_contacts`;
-  in the zoom the proximal link's in closed form, :func:`_proximal_contact`, and neighbouring
-  placements' postures): fewer rounds, the same certificate and result.
+  guess where one is known (on the grid every link's contact from its equation, :func:`_mcp_contacts`
+  and :func:`_pip_contacts`; in the zoom the proximal link's in closed form, :func:`_proximal_contact`,
+  and neighbouring placements' postures): fewer rounds, the same certificate and result.
   The boundary point is checked: where the objective still falls when the joint is moved back from
   it (a stationary point inside), the joint is found by a k-section search instead, so interior
   optima are found too.
@@ -63,6 +63,9 @@ _NEIGHBOUR_BEFORE = 3e-2
 #: Points at which :func:`_mcp_contacts` samples its equations, and its Newton steps (speed only).
 _CONTACT_SAMPLES = 32
 _CONTACT_NEWTON = 3
+#: The same for :func:`_pip_contacts` (a guess within 1e-7 rad is bracketed in one round).
+_PIP_CONTACT_SAMPLES = 32
+_PIP_CONTACT_NEWTON = 2
 _BACK_STEP = 1e-6
 #: Points probed ahead per round by :func:`_first_boundary` (speed only: the result does not depend on it).
 _PROBES = 32
@@ -634,8 +637,9 @@ def _pip_star(h: _Hand, P: _Problems, mcp: Array, o: CoupledOptions, near: Array
     need = np.flatnonzero(full)
     if need.size:
         Kn = K.subset(need)
+        g0 = _pip_contacts(Kn, plo, phi) if guess is None and near is None else None if guess is None else guess[need]
         pmax[need] = _first_boundary(partial(_clearances, Kn), lo[need], hi[need], ck_lo[:, need], L, o.xtol_angle, o.max_iter,
-                                     None if guess is None else guess[need])
+                                     g0)
     # D_DIP falls toward the bound? Else its (unimodal) minimum lies inside: k-section search.
     back = pmax - _BACK_STEP * (phi - plo)
     d2 = _dip_distance(h, P, mcp, np.stack([pmax, back]))  # (2, n): at the bound, behind it
@@ -667,10 +671,9 @@ def _cost(h: _Hand, P: _Problems, mcp: Array, o: CoupledOptions) -> Array:
 
 
 @lru_cache(maxsize=8)
-def _contact_samples(lo: float, hi: float) -> tuple[Array, Array]:
-    """:func:`_mcp_contacts`' sample angles and the rows 1, cos, sin, cos 2x, sin 2x of a trigonometric
-    polynomial of degree 2 at them."""
-    th = lo + (hi - lo) * np.arange(_CONTACT_SAMPLES + 1) / _CONTACT_SAMPLES
+def _contact_samples(lo: float, hi: float, n: int) -> tuple[Array, Array]:
+    """``n + 1`` sample angles from ``lo`` to ``hi`` and the rows 1, cos, sin, cos 2x, sin 2x at them."""
+    th = lo + (hi - lo) * np.arange(n + 1) / n
     T = np.stack([np.ones_like(th), np.cos(th), np.sin(th), np.cos(2.0 * th), np.sin(2.0 * th)])
     th.setflags(write=False)
     T.setflags(write=False)
@@ -712,7 +715,7 @@ def _mcp_contacts(K: _Turning, lo: float, hi: float) -> Array:
             0.5 * (kb * kb - ka * ka) - 0.5 * R2 * (bb - aa), ka * kb - R2 * ab]
     coef = np.stack([np.concatenate([u, v]) for u, v in zip(joint, line, strict=True)])  # (5, 2 L, n)
     c0, c1, s1, c2, s2 = coef
-    th, T = _contact_samples(lo, hi)
+    th, T = _contact_samples(lo, hi, _CONTACT_SAMPLES)
     g = np.tensordot(T, coef, axes=(0, 0))  # (samples, 2 L, n)
     neg = g < 0.0
     change = ~neg[:-1] & neg[1:]
@@ -763,6 +766,68 @@ def _proximal_contact(h: _Hand, P: _Problems, lo: Array, hi: Array) -> Array:
             good = (th > lo) & (th < hi) & (foot >= 0.0) & (foot <= 1.0)
             best = np.where(good, np.fmin(best, th), best)
     return best
+
+
+def _pip_contacts(K: _Turning, lo: float, hi: float) -> Array:
+    """The first PIP in (lo, hi) at which the middle or distal link touches the object (NaN: none found),
+    the MCP fixed: a guess for :func:`_pip_star`'s search (its certificate decides).
+
+    The contacts of :func:`_mcp_contacts` for the links turning with the PIP (:func:`_pip_links`: the
+    middle link from the fixed PIP along ``S a + C b``, the distal one from the DIP along ``S2 a' + C2 b'``,
+    ``S2, C2`` of twice the PIP): the middle link's line, the DIP, the distal link's line and the TIP,
+    each ``g(PIP) = 0`` with ``g`` a squared distance less the squared radius (times ``|D|^2`` for a line).
+    The distal ones are trigonometric polynomials of degree up to 4: they are evaluated at
+    :data:`_CONTACT_SAMPLES` fixed angles directly, and the first sign change of each polished by Newton's
+    method (analytic derivatives); a line's root counts where the foot of the perpendicular lies on the link.
+    """
+    c = K.coef
+    (Au0, Au1), (Av0, Av1), (Bu0, Bu1), (Bv0, Bv1), (R0, R1) = c[0:2], c[2:4], c[4:6], c[6:8], c[8:10]
+    x0, y0 = c[10], c[11]
+    R01 = np.maximum(R0, R1)
+
+    def contacts(S: Array, C: Array, S2: Array, C2: Array, D1: Array, D2: Array, sl: tuple[slice | None, ...]
+                 ) -> tuple[list[Array], list[Array], list[Array]]:
+        """The four g (and g' for S' = D1 C etc.; D1, D2: the derivative factors) and the lines' feet."""
+        X0, Y0, a0, a1, b0, b1 = x0[sl], y0[sl], Au0[sl], Au1[sl], Bu0[sl], Bu1[sl]
+        e0, e1, f0, f1 = Av0[sl], Av1[sl], Bv0[sl], Bv1[sl]
+        ux, uy = S * a0 + C * b0, S * e0 + C * f0  # middle link
+        wx, wy = S2 * a1 + C2 * b1, S2 * e1 + C2 * f1  # distal link
+        dux, duy = D1 * (C * a0 - S * b0), D1 * (C * e0 - S * f0)
+        dwx, dwy = D2 * (C2 * a1 - S2 * b1), D2 * (C2 * e1 - S2 * f1)
+        px, py = X0 + ux, Y0 + uy  # the DIP
+        tx, ty = px + wx, py + wy  # the TIP
+        uu, ww = ux * ux + uy * uy, wx * wx + wy * wy
+        k1, k3 = X0 * uy - Y0 * ux, px * wy - py * wx
+        r0, r1, r01 = R0[sl] ** 2, R1[sl] ** 2, R01[sl] ** 2
+        g = [k1 * k1 - r0 * uu, px * px + py * py - r01, k3 * k3 - r1 * ww, tx * tx + ty * ty - r1]
+        dk1 = X0 * duy - Y0 * dux
+        dk3 = (dux * wy + px * dwy) - (duy * wx + py * dwx)
+        dg = [2.0 * (k1 * dk1 - r0 * (ux * dux + uy * duy)), 2.0 * (px * dux + py * duy),
+              2.0 * (k3 * dk3 - r1 * (wx * dwx + wy * dwy)), 2.0 * (tx * (dux + dwx) + ty * (duy + dwy))]
+        foot = [-(X0 * ux + Y0 * uy) / uu, -(px * wx + py * wy) / ww]
+        return g, dg, foot
+
+    th, T = _contact_samples(lo, hi, _PIP_CONTACT_SAMPLES)
+    col = (slice(None), None)
+    g, _, _ = contacts(T[2], T[1], T[4], T[3], np.ones(1), np.ones(1), col)
+    G = np.stack(g)  # (4, n, samples)
+    neg = G < 0.0
+    change = ~neg[:, :, :-1] & neg[:, :, 1:]
+    k = np.argmax(change, axis=2)[:, :, None]
+    a, b = th[k][:, :, 0], th[k + 1][:, :, 0]
+    ga, gb = np.take_along_axis(G, k, 2)[:, :, 0], np.take_along_axis(G, k + 1, 2)[:, :, 0]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        x = a - ga * (b - a) / (gb - ga)  # (4, n): each contact's root
+        row = (slice(None),)
+        for _ in range(_PIP_CONTACT_NEWTON):  # the feet at the last point but one: near enough
+            sn, cs = np.sin(x), np.cos(x)
+            g, dg, foot = contacts(sn, cs, 2.0 * sn * cs, (cs - sn) * (cs + sn), np.ones(1), 2.0 * np.ones(1), row)
+            x = np.minimum(np.maximum(x - np.stack([g[q][q] / dg[q][q] for q in range(4)]), a), b)
+        ok: BoolArray = np.asarray(change.any(axis=2))
+        ok[0] &= (foot[0][0] >= 0.0) & (foot[0][0] <= 1.0)
+        ok[2] &= (foot[1][2] >= 0.0) & (foot[1][2] <= 1.0)
+    x = np.where(ok, x, np.inf).min(axis=0)
+    return np.where(np.isfinite(x), x, np.nan)
 
 
 def _mcp_bound(h: _Hand, P: _Problems, o: CoupledOptions, guess: Array | None = None) -> tuple[Array, BoolArray]:
