@@ -57,7 +57,6 @@ from grasp_planner.wrapping import ChainParams, chain_params
 Array = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
-#: Relative step (of the joint's range) used to test whether the objective still falls inside a bound.
 #: The MCP's guess from neighbouring placements replaces the closed form only this far (rad) before it (speed only).
 _NEIGHBOUR_BEFORE = 3e-2
 #: Points at which :func:`_mcp_contacts` samples its equations, and its Newton steps (speed only).
@@ -66,6 +65,7 @@ _CONTACT_NEWTON = 3
 #: The same for :func:`_pip_contacts` (a guess within 1e-7 rad is bracketed in one round).
 _PIP_CONTACT_SAMPLES = 32
 _PIP_CONTACT_NEWTON = 2
+#: Relative step (of the joint's range) used to test whether the objective still falls inside a bound.
 _BACK_STEP = 1e-6
 #: Points probed ahead per round by :func:`_first_boundary` (speed only: the result does not depend on it).
 _PROBES = 32
