@@ -93,6 +93,14 @@ def moving(obs: Observer, since: float) -> bool:
     return all(any(not zero(c) for c in obs.commands_since(w, since)) for w in DRIVERS)
 
 
+def not_moving(obs: Observer, since: float, *procs: Any) -> str:
+    """Why :func:`moving` is false: per driver the commands since ``since`` and the last diagnostics,
+    and the tail of each process's output."""
+    lines = [f"{w}: {len(obs.commands_since(w, since))} commands since, last {obs.last_command(w)}, "
+             f"diagnostics {obs.diagnostics_since(w, since)[-3:]}" for w in DRIVERS]
+    return "\n".join(lines + [p.output()[-1500:] for p in procs])
+
+
 def drivers(node_process: Any, mode: str) -> tuple[Any, Any]:
     """Both drivers; on a timer with a watchdog timeout of 1 s and wide tracking tolerances: at a load
     of 10-18 on the 2 shared cores the backend in real time stalled for 0.27 s, and the hand's loop,
@@ -139,7 +147,7 @@ def test_backend_killed_mid_motion_zero_torque_abort_error_then_recovery(
     t_goals = time.monotonic()
     # long motions: the kill must land while both goals run, however late a loaded machine sees them move
     reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE, duration=FAULTED_MOTION_S)
-    assert wait_for(lambda: moving(obs, t_goals), 60.0), {w: obs.diagnostics_since(w, t_goals)[-3:] for w in DRIVERS}
+    assert wait_for(lambda: moving(obs, t_goals), 60.0), not_moving(obs, t_goals, backend, arm, hand)
     t_kill = time.monotonic()
     backend.proc.kill()
     backend.stop()
@@ -200,7 +208,7 @@ def test_states_stamped_in_the_future_stop_both_drivers_and_never_skip_ahead(
     assert wait_for(lambda: forger.arm.get_subscription_count() > 0 and forger.hand.get_subscription_count() > 0, 30.0)
     t_goals = time.monotonic()
     reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE, duration=FAULTED_MOTION_S)
-    assert wait_for(lambda: moving(obs, t_goals), 60.0), {w: obs.diagnostics_since(w, t_goals)[-3:] for w in DRIVERS}
+    assert wait_for(lambda: moving(obs, t_goals), 60.0), not_moving(obs, t_goals, backend, arm, hand)
     t_forge = time.monotonic()
     t_forge_ns = time.time_ns()
     # 10 s ahead of the wall clock; in lockstep 600 s ahead of the latest state a command here answered
@@ -259,7 +267,7 @@ def test_a_stamp_forged_while_a_driver_stalled_is_a_jump_not_the_wall_time_elaps
     assert wait_for(lambda: getattr(forger, which).get_subscription_count() > 0, 30.0)
     t_goals = time.monotonic()
     goals = dict(zip(DRIVERS, send_both(obs, TARGET_CMC, HAND_CLOSE, duration=FAULTED_MOTION_S), strict=True))
-    assert wait_for(lambda: moving(obs, t_goals), 60.0)
+    assert wait_for(lambda: moving(obs, t_goals), 60.0), not_moving(obs, t_goals, backend, *procs.values())
     stopped = []
     try:
         for p in (backend, driver):         # the backend first: the driver takes every state it sent
@@ -478,7 +486,7 @@ def test_noisy_encoders_abort_both_goals_by_tracking_supervision_then_new_goals_
     # the noise comes mid-motion however far this observer lags (seen with two CPU burners: a 4 s reach
     # had ended, successfully, before the noise was set)
     reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE, duration=FAULTED_MOTION_S)
-    assert wait_for(lambda: moving(obs, t_goals), 60.0)
+    assert wait_for(lambda: moving(obs, t_goals), 60.0), not_moving(obs, t_goals, backend, arm, hand)
     t_fault = time.monotonic()
     res = wait_future(params.set_parameters([Parameter("fault_noise_position_std", value=0.3)]), 30.0).results[0]
     assert res.successful, res.reason
