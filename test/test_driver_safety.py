@@ -89,8 +89,13 @@ def send_both(obs: Observer, reach_to: tuple[float, ...], hand_to: tuple[list[st
 
 
 def moving(obs: Observer, since: float) -> bool:
-    """Both drivers commanded non-zero torques since ``since`` (a motion is under way)."""
-    return all(any(not zero(c) for c in obs.commands_since(w, since)) for w in DRIVERS)
+    """Both drivers said "moving" (an OK diagnostic) since ``since``: their motions are under way.
+
+    Read from the diagnostics (10 Hz), not from the commands: in lockstep on a loaded machine this
+    observer can take the commands tens of seconds after they were published (gate s8d: no
+    non-zero command within 60 s of both goals' acceptance), while it keeps up with the diagnostics.
+    """
+    return all(any(d[1] == 0 and d[2] == "moving" for d in obs.diagnostics_since(w, since)) for w in DRIVERS)
 
 
 def not_moving(obs: Observer, since: float, *procs: Any) -> str:
