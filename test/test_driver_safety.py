@@ -117,15 +117,17 @@ def drivers(node_process: Any, mode: str) -> tuple[Any, Any]:
             start_driver(node_process, "hand", mode, [*loose, "path_tolerance:=3.14"]))
 
 
-def assert_safe_after(obs: Observer, which: str, t_fault: float) -> float:
-    """Once the first all-zero command after ``t_fault`` came, every later one is zero; returns its time."""
-    assert wait_for(lambda: any(zero(c) for c in obs.commands_since(which, t_fault)), 30.0), which
-    cmds = obs.commands_since(which, t_fault)
+def assert_safe_after(obs: Observer, which: str, t_fault_ns: int) -> None:
+    """Of the commands published after ``t_fault_ns`` (system clock), once the first all-zero one
+    came, every later one is zero. By publication, not arrival: a lagging observer takes commands
+    published before the fault after it (seen in gate s8f: the idle zeros before the goals, then the
+    motion's torques)."""
+    assert wait_for(lambda: any(zero(c) for c in obs.published_since(which, t_fault_ns)), 60.0), which
+    cmds = obs.published_since(which, t_fault_ns)
     first = next(i for i, c in enumerate(cmds) if zero(c))
     names = cmds[first][1]
     assert len(names) == len(cmds[first][2]) and len(names) in (2, 20)
     assert all(zero(c) for c in cmds[first:]), f"{which}: a non-zero command after the zero torque"
-    return cmds[first][0]
 
 
 def assert_error(obs: Observer, which: str, t_fault: float, text: str) -> float:
@@ -153,7 +155,7 @@ def test_backend_killed_mid_motion_zero_torque_abort_error_then_recovery(
     # long motions: the kill must land while both goals run, however late a loaded machine sees them move
     reach, grasp = send_both(obs, TARGET_CMC, HAND_CLOSE, duration=FAULTED_MOTION_S)
     assert wait_for(lambda: moving(obs, t_goals), 60.0), not_moving(obs, t_goals, backend, arm, hand)
-    t_kill = time.monotonic()
+    t_kill, t_kill_ns = time.monotonic(), time.time_ns()
     backend.proc.kill()
     backend.stop()
     results = [wait_future(h.get_result_async(), 60.0) for h in (reach, grasp)]
@@ -161,7 +163,7 @@ def test_backend_killed_mid_motion_zero_torque_abort_error_then_recovery(
         assert res.status == ABORTED and not res.result.success
         assert "no joint state" in res.result.message and "wall time" in res.result.message, res.result.message
     for which in DRIVERS:
-        assert_safe_after(obs, which, t_kill)
+        assert_safe_after(obs, which, t_kill_ns)
         assert_error_and_ongoing_diagnostics(obs, which, t_kill, "no joint state")
     assert arm.alive() and hand.alive()
     # fresh states (a new backend, its clock restarted): both drivers recover and take goals again

@@ -200,10 +200,17 @@ def test_nan_state_zero_torque_abort_diagnostics_and_recovery(ros_context, spin)
     with plant.lock:
         plant.mode = "nan"
         n_before = len(plant.commands)
+        t_good = plant.t_ns      # the last state sent with finite positions; every later one is NaN
     res = result_of(handle)
     assert res.status == 6 and "not finite" in res.result.message, res.result.message
-    assert wait_for(lambda: len(plant.commands) > n_before + 20, 10.0)
-    assert all(t == [0.0, 0.0] for _, t in plant.commands[n_before + 2:])   # zero torque while NaN
+
+    def answers_to_nan() -> list[list[float]]:
+        """The commands answering states stamped after the last good one (late answers to good states,
+        seen in gate s8f, may come after the switch too)."""
+        with plant.lock:
+            return [t for s, t in plant.commands[n_before:] if s > t_good]
+    assert wait_for(lambda: len(answers_to_nan()) > 20, 10.0)
+    assert all(t == [0.0, 0.0] for t in answers_to_nan()), answers_to_nan()[:5]   # zero torque while NaN
     assert wait_for(lambda: any(d.level == DiagnosticStatus.ERROR and "not finite" in d.message
                                 for d in client.diagnostics), 10.0)
     # goals are refused while the state is invalid
