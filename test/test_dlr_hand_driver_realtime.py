@@ -10,7 +10,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from dlr_hand_driver.node import DlrHandDriverNode
 from grasp_common.hand_model import JOINT_NAMES
@@ -24,9 +23,6 @@ from test_dlr_hand_driver_sim import ACTUATED, CASE_A, DRIVER, HALF_DEG, plan
 
 from grasp_interfaces.action import Grasp
 
-# Wall-clock tests share one xdist worker with the heaviest tests (pyproject: --dist loadgroup), so
-# that they do not run while those load both cores.
-pytestmark = pytest.mark.xdist_group("wall_clock")
 
 def test_console_script_help_lists_the_parameters() -> None:
     exe = Path(sys.executable).parent / "dlr_hand_driver_node"

@@ -188,3 +188,64 @@ def test_call_with_resend_sends_an_unanswered_request_again() -> None:
     assert len(silent.sent) >= 3 and set(silent.removed) == set(silent.sent)  # nothing left pending
     with pytest.raises(ValueError, match="resend_after"):
         call_with_resend(client, Spinner(client), "req", timeout=1.0, resend_after=0.0)
+
+
+def test_liveliness_watch_exists_only_while_asked_and_counts_a_silent_tracked_publisher_after_its_lease(
+        ros_context: object, ros_domain: int) -> None:
+    """LivelinessWatch: no reader until asked (a liveliness reader costs every sample a DDS wake-up);
+    for its lease after it began every matched publisher counts (nothing is known yet); then a
+    publisher that offers a lease but never asserts it (alone in its participant, as a dead driver's) is
+    not alive, a live one is, and one that offers none is not tracked at all; release() removes the
+    reader."""
+    import rclpy
+    from grasp_common.ros import COMMAND_QOS, LivelinessWatch, command_writer_qos
+    from rclpy.context import Context
+    from rclpy.duration import Duration
+    from rclpy.node import Node
+    from rclpy.qos import LivelinessPolicy
+    from sensor_msgs.msg import JointState
+
+    lease = 0.6
+    other, mute = Context(), Context()   # participants of their own, as drivers' processes
+    rclpy.init(context=other, domain_id=ros_domain)
+    rclpy.init(context=mute, domain_id=ros_domain)
+    watcher = Node("watcher", context=ros_context, start_parameter_services=False)
+    pubs = Node("publishers", context=other, start_parameter_services=False)
+    # Fast DDS tracks a reader's matched writers per participant: any sample or automatic assertion of
+    # a participant keeps all its writers alive, so the silent one needs a participant of its own
+    dead = Node("silent", context=mute, start_parameter_services=False)
+    topic = f"/liveliness_probe_{os.getpid()}"
+    try:
+        watch = LivelinessWatch(watcher, JointState, topic, lease)
+        assert not watch.active and list(watcher.subscriptions) == []
+        live = pubs.create_publisher(JointState, topic, command_writer_qos(0.3))
+        silent_qos = command_writer_qos(0.3)
+        silent_qos.liveliness = LivelinessPolicy.MANUAL_BY_TOPIC   # asserted by its samples alone: it sends none
+        silent_qos.liveliness_lease_duration = Duration(seconds=0.3)
+        dead.create_publisher(JointState, topic, silent_qos)
+        pubs.create_publisher(JointState, topic, COMMAND_QOS)      # offers no lease: never tracked
+        t0 = time.monotonic()
+        assert watch.not_alive() == 0 and watch.active             # within its first lease: all count
+        counts = []
+        deadline = t0 + 60.0
+        while time.monotonic() < deadline:
+            live.publish(JointState())
+            n = watch.not_alive()
+            if time.monotonic() - t0 < lease * 0.9:
+                assert n == 0
+            else:
+                counts.append(n)
+                if counts[-20:] == [1] * 20:
+                    break
+            time.sleep(0.01)
+        assert counts[-20:] == [1] * 20, counts[-40:]
+        watch.release()
+        assert not watch.active and list(watcher.subscriptions) == []
+        watch.release()                                            # idempotent
+        assert watch.not_alive() == 0 and watch.active             # a new reader: a new first lease
+        watch.release()
+    finally:
+        for node in (watcher, pubs, dead):
+            node.destroy_node()
+        rclpy.shutdown(context=other)
+        rclpy.shutdown(context=mute)

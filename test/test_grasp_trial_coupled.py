@@ -15,8 +15,6 @@ from typing import Any
 import pytest
 from grasp_trial.cli import main
 
-pytestmark = pytest.mark.xdist_group("wall_clock")  # whole trials: with the heaviest tests
-
 GAINS = {"mcp": 3.0, "pip": 3.0, "abd": 3.0}  # config/dlr_hand_driver.yaml, gains.*.kp
 
 

@@ -20,7 +20,7 @@ from grasp_common.config import node_parameters
 from grasp_trial.cli import main
 from grasp_trial.grasp_judge import grasp_targets, mcp_squeeze_key
 
-pytestmark = pytest.mark.xdist_group("wall_clock")  # whole trials: with the heaviest tests
+pytestmark = pytest.mark.xdist_group("trial_coupled_mujoco")  # one worker: the module fixture's trials run once
 
 HAND_DRIVER = node_parameters("dlr_hand_driver.yaml", "dlr_hand_driver")
 TRIAL = node_parameters("trial.yaml", "trial_executive")

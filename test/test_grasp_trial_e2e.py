@@ -20,6 +20,10 @@ from grasp_trial.cli import main, write_report
 from grasp_trial.trial_config import case_path, load_trial
 from support.waiting import wait_for
 
+# one xdist worker for the module (pyproject: --dist loadgroup): the case-A trial of its module fixture
+# runs once, not once per worker that takes one of the tests reading it
+pytestmark = pytest.mark.xdist_group("trial_e2e")
+
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 CONTROL_PERIOD = 0.002
 
@@ -219,7 +223,6 @@ def test_bad_arguments_exit_2(tmp_path: Path) -> None:
     assert main(["report", str(tmp_path / "missing.mcap")]) == 2
 
 
-@pytest.mark.xdist_group("wall_clock")  # one process per node: the heaviest tests
 def test_processes_mode_gives_the_same_report(case_a: tuple[int, Path, dict[str, Any]], tmp_path: Path) -> None:
     # The drivers' lockstep watchdog at its longest (10 s): with the colcon test's compilers on the other
     # worker, the backend process once stopped whole for 2 s (no resend timer ran either) and the 1.5 s
@@ -235,7 +238,6 @@ def test_processes_mode_gives_the_same_report(case_a: tuple[int, Path, dict[str,
     assert _strip_run(report) == _strip_run(case_a[2])
 
 
-@pytest.mark.xdist_group("wall_clock")  # one process per node: the heaviest tests
 def test_a_failing_trial_with_processes_stops_every_node(tmp_path: Path, domain_id: int) -> None:
     path = _far_trial(tmp_path)
     res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "--engine", "builtin", "--trial", str(path), "--processes",
@@ -246,7 +248,6 @@ def test_a_failing_trial_with_processes_stops_every_node(tmp_path: Path, domain_
     assert nodes_on_domain(domain_id) == []
 
 
-@pytest.mark.xdist_group("wall_clock")  # one process per node: the heaviest tests
 def test_nodes_of_a_killed_trial_die_with_it(tmp_path: Path, domain_id: int) -> None:
     proc = subprocess.Popen([str(Path(sys.executable).parent / "reach-and-grasp"), "--engine", "builtin", "--processes", "--output",
                              str(tmp_path), "--no-plots", "--quiet"], stdout=subprocess.DEVNULL,

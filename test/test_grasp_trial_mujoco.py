@@ -12,7 +12,7 @@ import mujoco
 import pytest
 from grasp_trial.cli import main
 
-pytestmark = pytest.mark.xdist_group("wall_clock")  # whole trials: among the heaviest tests
+pytestmark = pytest.mark.xdist_group("trial_mujoco")  # one worker: the module fixture's trials run once
 
 
 @pytest.fixture(scope="module")

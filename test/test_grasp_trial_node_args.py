@@ -119,7 +119,6 @@ def test_a_value_the_node_refuses_fails_the_ready_phase_with_its_reason(tmp_path
     assert not (out / "logs").exists()  # in-process nodes write no log files
 
 
-@pytest.mark.xdist_group("wall_clock")
 def test_ros_args_reach_the_node_processes(tmp_path: Path) -> None:
     out = tmp_path / "out"
     assert main(["--case", "A", "--output", str(out), "--no-plots", "--quiet", "--processes",

@@ -55,7 +55,6 @@ def _stalls(bridge_log: str, report: dict[str, Any]) -> list[str]:
     return found
 
 
-@pytest.mark.xdist_group("wall_clock")
 def test_a_hardware_trial_against_the_reference_bridge(node_process: Any, tmp_path: Path,
                                                         monkeypatch: pytest.MonkeyPatch) -> None:
     from grasp_common.arm_model import load_arm

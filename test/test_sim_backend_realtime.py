@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import pytest
 from grasp_common.ros import STATE_QOS, stamp_to_ns
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -20,9 +19,6 @@ from support.waiting import wait_for
 MS = 1_000_000
 
 
-# Real-time runs share one xdist worker with the heaviest tests (pyproject: --dist loadgroup), so
-# that they do not run while those load both cores.
-pytestmark = pytest.mark.xdist_group("wall_clock")
 
 
 def test_realtime_streams_keep_their_rates_on_the_physics_grid(ros_context: Any, spin: Any) -> None:

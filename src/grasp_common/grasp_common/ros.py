@@ -70,27 +70,62 @@ def command_writer_qos(lease_s: float) -> QoSProfile:
 
 
 class LivelinessWatch:
-    """How many publishers of a topic DDS holds for not alive (their liveliness lease ran out).
+    """How many publishers of a topic are matched but not known alive (their liveliness lease ran
+    out, or they have not asserted it since this watch began).
 
-    A passive reader on ``node``, a node no executor spins (its samples are never taken:
-    depth 1, best effort), requesting AUTOMATIC liveliness within ``lease_s``: it matches the
-    publishers that offer a lease up to ``lease_s`` (a driver's :func:`command_writer_qos`) and
-    DDS tracks their liveliness. :meth:`not_alive` reads the reader's liveliness-changed status on
-    demand (no event, no executor: no race with the data reader it complements). Publishers that
-    offer no lease are not tracked (counted alive while matched).
+    A passive reader on ``node``, a node no executor spins (its samples are never taken: depth 1,
+    best effort), requesting AUTOMATIC liveliness within ``lease_s``: it matches the publishers that
+    offer a lease up to ``lease_s`` (a driver's :func:`command_writer_qos`) and DDS tracks their
+    liveliness. :meth:`not_alive` reads the reader's liveliness-changed status on demand (no event,
+    no executor: no race with the data reader it complements). Publishers that offer no lease are
+    not tracked (counted alive while matched).
+
+    The reader exists only while it is asked: the first :meth:`not_alive` creates it and
+    :meth:`release` removes it. A reader that tracks liveliness costs every message it matches a
+    wake-up of the DDS event thread (Fast DDS restarts the writer's lease timer per sample: about
+    a fifth of a lockstep trial's CPU), so a caller releases it while one publisher alone cannot be
+    in conflict. A new reader knows nothing of liveliness yet: for ``lease_s`` after it began, within
+    which every live publisher asserts its own, :meth:`not_alive` counts none (every matched
+    publisher counts, the safe side); then it counts those that have not asserted within the lease.
     """
 
     def __init__(self, node: Node, msg_type: Any, topic: str, lease_s: float) -> None:
         qos = command_writer_qos(lease_s)   # validates the lease
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
-                         liveliness=qos.liveliness, liveliness_lease_duration=qos.liveliness_lease_duration)
-        self._sub = node.create_subscription(msg_type, topic, lambda _msg: None, qos)
-        self._status = _StatusReader(self._sub.handle, QoSSubscriptionEventType.RCL_SUBSCRIPTION_LIVELINESS_CHANGED)
+        self._qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
+                               liveliness=qos.liveliness, liveliness_lease_duration=qos.liveliness_lease_duration)
+        self._node, self._msg_type, self._topic = node, msg_type, topic
+        self._lease_ns = round(lease_s * 1e9)
+        self._sub: Any = None
+        self._status: _StatusReader | None = None
+        self._since_ns = 0
+
+    @property
+    def active(self) -> bool:
+        """Whether the passive reader exists (between the first :meth:`not_alive` and :meth:`release`)."""
+        return self._sub is not None
 
     def not_alive(self) -> int:
-        """The tracked publishers currently matched but not alive (about 25 us a call)."""
+        """The tracked publishers currently matched but not known alive (about 25 us a call; the
+        first call after a :meth:`release` creates the reader, and answers 0 for ``lease_s``)."""
+        if self._sub is None:
+            self._sub = self._node.create_subscription(self._msg_type, self._topic, lambda _msg: None, self._qos)
+            self._status = _StatusReader(self._sub.handle, QoSSubscriptionEventType.RCL_SUBSCRIPTION_LIVELINESS_CHANGED)
+            self._since_ns = time.monotonic_ns()
+        if time.monotonic_ns() - self._since_ns < self._lease_ns:
+            return 0
+        assert self._status is not None
         status = self._status.read()
-        return int(status.not_alive_count) if status is not None else 0
+        alive = int(status.alive_count) if status is not None else 0
+        return max(0, self._sub.get_publisher_count() - alive)
+
+    def release(self) -> None:
+        """Remove the passive reader (if any): no cost until the next :meth:`not_alive`."""
+        if self._status is not None:
+            self._status.destroy()
+            self._status = None
+        if self._sub is not None:
+            self._node.destroy_subscription(self._sub)
+            self._sub = None
 
 
 class _StatusReader(EventHandler):

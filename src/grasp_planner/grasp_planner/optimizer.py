@@ -36,7 +36,6 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import minimize
 
 Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -394,6 +393,7 @@ def minimize_nelder_mead(
     The variables are scaled (d in m, alpha in rad times ``d`` spacing / alpha spacing) so that
     the simplex is well shaped; alpha is bounded, d is free. ``a_lo == a_hi`` optimizes d alone.
     """
+    from scipy.optimize import minimize  # here, its only user: it is half of a planner process's start-up
     n_a = opts.grid_alpha if a_hi > a_lo else 1
     ud = np.linspace(d_lo, d_hi, opts.grid_d)
     ua = np.linspace(a_lo, a_hi, n_a) if n_a > 1 else np.array([a_lo])

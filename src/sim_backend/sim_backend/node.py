@@ -425,7 +425,13 @@ class SimBackendNode(Node):
         at once if ``publish``); True while its commands must be refused."""
         arbiter = self.arbiters[stream]
         matched = self._subs[stream].get_publisher_count()
-        change = arbiter.update(matched, self._liveliness[stream].not_alive() if matched > 1 else 0)
+        watch = self._liveliness[stream]
+        if matched > 1:
+            not_alive = watch.not_alive()
+        else:   # one publisher cannot conflict: no liveliness reader (it costs every command a DDS wake-up)
+            watch.release()
+            not_alive = 0
+        change = arbiter.update(matched, not_alive)
         renamed = False
         # graph queries: not at every command, but until every publisher of a conflict is named
         if change is not None or arbiter.unnamed or (arbiter.conflict and not publish):
@@ -626,6 +632,8 @@ class SimBackendNode(Node):
                 self._advance()  # every answer is in already (without participants the idle timer runs)
 
     def destroy_node(self) -> None:
+        for watch in self._liveliness.values():
+            watch.release()
         self._liveliness_node.destroy_node()
         super().destroy_node()
 
