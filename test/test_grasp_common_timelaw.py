@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from grasp_common.timelaw import PolynomialTrajectory, time_law
+from grasp_common.timelaw import PolynomialTrajectory, time_law, time_law_at
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -89,3 +89,14 @@ def test_rejects_bad_input() -> None:
         PolynomialTrajectory(np.zeros(2), np.ones(3), 1.0)
     with pytest.raises(ValueError, match="unknown time law"):
         time_law("septic", 0.5)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("law", ["cubic", "quintic"])
+def test_the_scalar_time_law_equals_the_array_one_to_the_last_bit(law: str) -> None:
+    taus = np.concatenate([[-1.0, -1e-300, 0.0, 1e-12, 0.5, 1.0 - 1e-16, 1.0, 1.5, 7.0],
+                           np.random.default_rng(3).uniform(-0.2, 1.2, 500)])
+    arrays = time_law(law, taus)  # type: ignore[arg-type]
+    for i, tau in enumerate(taus):
+        assert time_law_at(law, float(tau)) == tuple(float(a[i]) for a in arrays), tau  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="unknown time law"):
+        time_law_at("septic", 0.5)  # type: ignore[arg-type]

@@ -8,7 +8,7 @@ with ``s(0) = 0`` and ``s(1) = 1``. Both drivers use the same :func:`evaluate`, 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -22,6 +22,24 @@ _COEFFS: dict[str, tuple[float, ...]] = {
     # s = 10 tau^3 - 15 tau^4 + 6 tau^5 (zero velocity and acceleration at both ends)
     "quintic": (0.0, 0.0, 0.0, 10.0, -15.0, 6.0),
 }
+
+
+def _coefficients(law: str) -> tuple[float, ...]:
+    try:
+        return _COEFFS[law]
+    except KeyError:
+        raise ValueError(f"unknown time law {law!r}; expected one of {sorted(_COEFFS)}") from None
+
+
+def _horner(c: tuple[float, ...], tc: Any) -> tuple[Any, Any, Any]:
+    """``s``, ``ds/dtau``, ``d2s/dtau2`` at ``tc`` (a float or an array: the same operations, the same
+    rounding) by Horner's rule for the three at once."""
+    s = ds = dds = 0.0 * tc
+    for k in range(len(c) - 1, -1, -1):
+        dds = dds * tc + 2.0 * ds
+        ds = ds * tc + s
+        s = s * tc + c[k]
+    return s, ds, dds
 
 
 def time_law(law: Law, tau: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
@@ -40,23 +58,24 @@ def time_law(law: Law, tau: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.
         ``s(tau)``, ``ds/dtau`` and ``d2s/dtau2``, shaped like ``tau``. Outside [0, 1] the
         derivatives are zero.
     """
-    try:
-        c = _COEFFS[law]
-    except KeyError:
-        raise ValueError(f"unknown time law {law!r}; expected one of {sorted(_COEFFS)}") from None
+    c = _coefficients(law)
     t = np.asarray(tau, dtype=float)
     inside = (t > 0.0) & (t < 1.0)
-    tc = np.clip(t, 0.0, 1.0)
-    s = np.zeros_like(tc)
-    ds = np.zeros_like(tc)
-    dds = np.zeros_like(tc)
-    for k in range(len(c) - 1, -1, -1):  # Horner for s, ds, dds at once
-        dds = dds * tc + 2.0 * ds
-        ds = ds * tc + s
-        s = s * tc + c[k]
+    s, ds, dds = _horner(c, np.clip(t, 0.0, 1.0))
     # Both laws rise monotonically from 0 to 1; rounding near tau = 1 can give 1 + 2e-16, which
     # would put a motion (ever so slightly) past its target.
     return np.clip(s, 0.0, 1.0), np.where(inside, ds, 0.0), np.where(inside, dds, 0.0)
+
+
+def time_law_at(law: Law, tau: float) -> tuple[float, float, float]:
+    """:func:`time_law` at one ``tau``, in floats: the same values to the last bit, without numpy's
+    cost per call on a scalar (the drivers evaluate it every control cycle)."""
+    c = _coefficients(law)
+    t = float(tau)
+    s, ds, dds = _horner(c, min(max(t, 0.0), 1.0))
+    if not 0.0 < t < 1.0:
+        ds = dds = 0.0
+    return min(max(s, 0.0), 1.0), ds, dds
 
 
 @dataclass(frozen=True)
@@ -92,16 +111,15 @@ class PolynomialTrajectory:
             raise ValueError("trajectory end points must be finite")
         object.__setattr__(self, "q0", q0)
         object.__setattr__(self, "qf", qf)
-        time_law(self.law, 0.0)  # validates the law's name
+        _coefficients(self.law)  # validates the law's name
 
     def sample(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Position, velocity and acceleration at time ``t`` (held at the ends outside the motion)."""
-        tau = (t - self.t0) / self.duration
-        s, ds, dds = time_law(self.law, tau)
+        s, ds, dds = time_law_at(self.law, (t - self.t0) / self.duration)
         delta = self.qf - self.q0
-        return (self.q0 + delta * float(s),
-                delta * float(ds) / self.duration,
-                delta * float(dds) / self.duration**2)
+        return (self.q0 + delta * s,
+                delta * ds / self.duration,
+                delta * dds / self.duration**2)
 
     def sample_many(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Vectorized :meth:`sample`: rows are times, columns the trajectory's dimensions."""

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from grasp_common.arm_model import ArmModel
-from grasp_common.timelaw import Law, PolynomialTrajectory, time_law
+from grasp_common.timelaw import Law, PolynomialTrajectory, time_law_at
 from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
@@ -59,7 +59,7 @@ class CartesianLine:
     @property
     def peak_speed(self) -> float:
         """Largest speed along the line (m/s), reached at mid-time for the symmetric laws."""
-        return float(time_law(self.law, 0.5)[1]) * self.length / self.duration
+        return time_law_at(self.law, 0.5)[1] * self.length / self.duration
 
 
 def stop_warp(t: float, stop_time: float) -> tuple[float, float]:
@@ -84,7 +84,7 @@ def stop_warp(t: float, stop_time: float) -> tuple[float, float]:
     if stop_time <= 0.0:
         return 0.0, 0.0
     tau = min(max(t / stop_time, 0.0), 1.0)
-    sigma = float(time_law("cubic", tau)[0])
+    sigma = time_law_at("cubic", tau)[0]
     # integral of (1 - 3 u^2 + 2 u^3) du from 0 to tau
     return stop_time * (tau - tau**3 + 0.5 * tau**4), 1.0 - sigma
 
