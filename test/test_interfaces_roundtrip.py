@@ -52,6 +52,19 @@ def _graph_of(node: Node) -> str:
     return f"graph: services {services}; topics {topics}"
 
 
+def _answered(request: Any, attempts: int = 3, each: float = 20.0) -> Any:
+    """The answer to an action's goal or result request (``request()`` sends one and returns its future),
+    sent again while unanswered: as with a service (``call_answered``), a server that matched this
+    client's request writer may not have matched its response reader yet, and that response is lost
+    (gate s3f and a loaded run here: a result not done after 60 s). A goal sent again is a new goal."""
+    future = request()
+    for _ in range(attempts - 1):
+        if wait_for(future.done, each):
+            break
+        future = request()
+    return wait_future(future, each)
+
+
 def _roundtrip_all(client_node: Node, run: Any) -> None:
     """Exercise every type through the echo server; ``run`` makes the executor progress."""
     srvs, acts, msgs = types()
@@ -73,9 +86,9 @@ def _roundtrip_all(client_node: Node, run: Any) -> None:
             # goal's feedback is lost. The same goal is sent again then, at most 3 times in all.
             feedback: list[Any] = []
             for _attempt in range(3):
-                handle = wait_future(ac.send_goal_async(goal, feedback_callback=feedback.append), 60.0)
+                handle = _answered(lambda a=ac, g=goal, fb=feedback: a.send_goal_async(g, feedback_callback=fb.append))
                 assert handle.accepted
-                result = wait_future(handle.get_result_async(), 60.0).result
+                result = _answered(handle.get_result_async).result
                 assert result == fill(t.Result, expected_seed + 1), f"{name}: result differs"
                 if wait_for(lambda fb=feedback: len(fb) >= 1, 5.0):
                     break
