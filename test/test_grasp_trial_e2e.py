@@ -95,7 +95,7 @@ def test_case_a_planned_angles_equal_the_planner(case_a: tuple[int, Path, dict[s
 
 def test_case_a_recording_regenerates_the_report(case_a: tuple[int, Path, dict[str, Any]], tmp_path: Path) -> None:
     _, out, report = case_a
-    again = write_report(out / "trial", tmp_path, quiet=True)  # the bag folder
+    again = write_report(out / "trial", tmp_path, plots=False, quiet=True)  # the bag folder (the trial made its plots from it)
     assert _strip_run(json.loads(json.dumps(again))) == _strip_run(report)
     # and through the command, as a user would
     res = subprocess.run([str(Path(sys.executable).parent / "reach-and-grasp"), "report", str(out / "trial" / "trial_0.mcap"),
