@@ -1,8 +1,9 @@
 """Polynomial time laws shared by the arm (quintic) and hand (cubic) drivers.
 
 A time law maps normalized time ``tau = t / T`` in [0, 1] to a path parameter ``s`` in [0, 1]
-with ``s(0) = 0`` and ``s(1) = 1``. Both drivers use the same :func:`evaluate`, so a trajectory
-``q(t) = q0 + (qf - q0) s(t / T)`` is one piece of code whatever the polynomial.
+with ``s(0) = 0`` and ``s(1) = 1``. Both drivers use the same :class:`PolynomialTrajectory`, so a
+trajectory ``q(t) = q0 + (qf - q0) s(t / T)`` is one piece of code whatever the polynomial;
+:func:`time_law` evaluates a law on arrays, :func:`time_law_at` at one ``tau`` (a control cycle).
 """
 
 from __future__ import annotations
