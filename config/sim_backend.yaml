@@ -88,6 +88,10 @@ sim_backend:
       table: true                         # a table under the object (run time: the hold test removes it)
       table_size: [0.08, 0.08, 0.01]      # m, half sizes of the table box; its top touches the object's bottom
       hand_link_mass: 0.001               # kg per finger link body (the joints' inertia is hand_inertia, as armature)
+      # MuJoCo's island sleeping for the object: resting untouched on its table it is not computed (nor its
+      # contacts with the table) until the robot touches it, a force acts or the scene changes (the robot never sleeps)
+      object_sleep: true
+      sleep_tolerance: 0.001              # the object sleeps once its velocities (m/s, rad/s weighted) stay below this
       # ASSUMPTION (the thumb's base is not in the hand file): the held thumb's base in H and its link lengths,
       # chosen so that the thumb lies below the object (toward the wrist) and clear of it on the approach
       thumb_base: [0.0, 0.03, 0.0]        # m, in H

@@ -87,6 +87,49 @@ def test_contacts_lie_on_the_object_surface_with_positive_forces() -> None:
     assert sim.model.opt.noslip_iterations == 20          # the no-slip solver runs while the hand holds
 
 
+def _asleep(sim: MujocoEngine) -> bool:
+    return bool(sim.data.body_awake[sim._object_body] == mujoco.mjtSleepState.mjS_ASLEEP)
+
+
+def test_the_object_sleeps_untouched_on_its_table_and_wakes_for_what_acts_on_it() -> None:
+    sim = engine_for("mujoco", CASE_A)
+    assert isinstance(sim, MujocoEngine)
+    assert sim.model.tree_sleep_policy.tolist() == [mujoco.mjtSleepPolicy.mjSLEEP_NEVER,     # the robot
+                                                    mujoco.mjtSleepPolicy.mjSLEEP_ALLOWED]   # the object
+    fresh = sim.save_state()                            # just placed, settling on its table: awake
+    sim.step(100)
+    assert _asleep(sim) and sim.data.ncon == 0          # its table contacts are no longer computed
+    resting, _ = sim.object_world_pose()  # type: ignore[misc]
+    asleep = sim.save_state()
+    # a force wakes it (MuJoCo's own rule)
+    sim.set_object_force([0.0, 0.0, 5.0])
+    sim.step(20)
+    assert not _asleep(sim) and sim.object_world_pose()[0][2] > resting[2] + 1e-3  # type: ignore[index]
+    # a restored snapshot starts awake, whatever slept since: the same copy gives the same run, restored
+    # over this moving object or over a sleeping one
+    runs = []
+    for _ in range(2):
+        sim.restore_state(fresh)
+        assert not _asleep(sim)
+        sim.step(30, [0.0, 0.0], np.zeros(20))
+        runs.append((sim.data.qpos.copy(), sim.data.tree_asleep.copy()))
+        sim.step(100)
+        assert _asleep(sim)
+    assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
+    # the table removed under a sleeping object: it falls (this engine wakes it: MuJoCo cannot see the change)
+    sim.restore_state(asleep)
+    sim.step(100)
+    assert _asleep(sim)
+    sim.set_table(False)
+    sim.step(100)                                       # 0.1 s of free fall: 49 mm
+    fallen = resting[2] - sim.object_world_pose()[0][2]  # type: ignore[index]
+    assert fallen == pytest.approx(0.5 * 9.81 * 0.1 ** 2, rel=0.05)
+    # off: the object never sleeps
+    awake = engine_for("mujoco", CASE_A, **{"mujoco.object_sleep": False})
+    awake.step(100)
+    assert not _asleep(awake) and awake.data.ncon > 0   # type: ignore[arg-type]
+
+
 def _grasped(friction: float) -> tuple[MujocoEngine, dict]:
     """A case-A grasp with the given friction (0: grasped with 0.8, then made frictionless)."""
     sim = engine_for("mujoco", CASE_A, **{"object.friction": friction or 0.8})

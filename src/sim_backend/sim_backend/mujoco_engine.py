@@ -21,6 +21,11 @@ Model (world frame W, SI units, radians):
   robot (its joints are torque-controlled as by the builtin engine) and acts on the object;
 - MuJoCo's no-slip solver (``mujoco.noslip_iterations``) runs only while the hand touches the object
   (without it a held object creeps out; alone on its table the object does not need it);
+- the object may sleep (``mujoco.object_sleep``, MuJoCo's island sleeping): once it has rested
+  (every velocity below ``mujoco.sleep_tolerance``) it is no longer computed, nor are its contacts
+  with the table, until something wakes it: a contact with the robot (which never sleeps: its
+  joints are commanded every cycle), an applied force, or a change of the scene (the table switched,
+  a snapshot restored, the model rebuilt), which this engine wakes it for;
 - the cylinder, a free body of ``object.mass`` and ``object.friction``, standing on a table (a
   box that touches only the object; ``mujoco.table`` removes it), or welded to the world with
   ``mujoco.object_fixed``.
@@ -51,6 +56,7 @@ NS_PER_S = 1_000_000_000
 _HAND_GROUP = 2      # contype of the hand's geoms (they touch the object only)
 _TABLE_GROUP = 4     # contype of the table (it touches the object only)
 _OBJECT_AFFINITY = _HAND_GROUP | _TABLE_GROUP
+_AWAKE = -(1 + mujoco.mjMINAWAKE)   # MuJoCo's tree_asleep of a tree just woken (its countdown to sleep full)
 _LAST_WARNING: list[str] = []
 
 
@@ -83,6 +89,8 @@ class MujocoSettings:
     table_size : (3,) the table's drawn half sizes (m)
     contact_solref : MuJoCo's contact (timeconst s, damping ratio); the time constant sets how soft
         the contacts are (>= 2 physics steps)
+    object_sleep : whether the object may sleep while it rests untouched (module docstring)
+    sleep_tolerance : MuJoCo's sleep threshold on the object's velocities (m/s, rad/s weighted), > 0
     """
 
     gravity: tuple[float, float, float]
@@ -98,6 +106,8 @@ class MujocoSettings:
     thumb_links: tuple[float, float, float]
     table_size: tuple[float, float, float]
     contact_solref: tuple[float, float]
+    object_sleep: bool = True
+    sleep_tolerance: float = 1e-3
 
     def __post_init__(self) -> None:
         for name in ("gravity", "thumb_base", "thumb_links", "table_size"):
@@ -118,6 +128,8 @@ class MujocoSettings:
             raise ValueError(f"mujoco.contact_solref must be two numbers > 0, got {self.contact_solref!r}")
         if min(self.thumb_links) <= 0.0 or min(self.table_size) <= 0.0:
             raise ValueError("mujoco: thumb_links and table_size must be > 0")
+        if not (math.isfinite(self.sleep_tolerance) and self.sleep_tolerance > 0.0):
+            raise ValueError(f"mujoco.sleep_tolerance must be > 0, got {self.sleep_tolerance}")
 
     @classmethod
     def from_parameters(cls, p: dict[str, Any]) -> MujocoSettings:
@@ -135,7 +147,8 @@ class MujocoSettings:
             palm_thumb_contact=bool(p["mujoco.palm_thumb_contact"]), table=bool(p["mujoco.table"]),
             hand_link_mass=float(p["mujoco.hand_link_mass"]), thumb_base=vec3("mujoco.thumb_base"),
             thumb_links=vec3("mujoco.thumb_links"), table_size=vec3("mujoco.table_size"),
-            contact_solref=(float(p["mujoco.contact_solref"][0]), float(p["mujoco.contact_solref"][-1])))
+            contact_solref=(float(p["mujoco.contact_solref"][0]), float(p["mujoco.contact_solref"][-1])),
+            object_sleep=bool(p["mujoco.object_sleep"]), sleep_tolerance=float(p["mujoco.sleep_tolerance"]))
 
 
 def _quat_wxyz(rot: FloatArray) -> list[float]:
@@ -172,6 +185,9 @@ def build_spec(arm: ArmModel, hand: HandModel, dyn: _Dynamics, settings: MujocoS
     spec.option.noslip_iterations = settings.noslip_iterations
     spec.option.impratio = settings.impratio
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    if settings.object_sleep:
+        spec.option.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+        spec.option.sleep_tolerance = settings.sleep_tolerance
     spec.default.geom.solref = list(settings.contact_solref)
     spec.default.joint.solref_limit = [2.0 * dt, 1.0]   # joint limits as stiff as MuJoCo allows (hard stops)
     # Every geom has the object's friction (a contact takes the larger of its two geoms'); with
@@ -199,6 +215,7 @@ def build_spec(arm: ArmModel, hand: HandModel, dyn: _Dynamics, settings: MujocoS
         return body
 
     upper = arm_body(world, "upper_arm", [float(arm.base[0]), float(arm.base[1]), z], 0, l1)
+    upper.sleep = mujoco.mjtSleepPolicy.mjSLEEP_NEVER   # the robot (one tree: arm and hand) is always commanded
     fore = arm_body(upper, "forearm", [l1, 0.0, 0.0], 1, l2)
     wrist = fore
     for k in (1, 2):
@@ -297,6 +314,7 @@ def build_spec(arm: ArmModel, hand: HandModel, dyn: _Dynamics, settings: MujocoS
         obj = world.add_body(name="object", pos=pos, quat=[qw, qx, qy, qz])
         if not settings.object_fixed:
             obj.add_freejoint(name="object")
+            obj.sleep = mujoco.mjtSleepPolicy.mjSLEEP_ALLOWED if settings.object_sleep else mujoco.mjtSleepPolicy.mjSLEEP_NEVER
         obj.mass = settings.object_mass
         r, h = cylinder.radius, cylinder.height
         m = settings.object_mass
@@ -490,6 +508,18 @@ class MujocoEngine:
         g = self._table_geom
         if g >= 0:
             self.model.geom_contype[g] = _TABLE_GROUP if present else 0
+            self._wake()
+
+    def _wake(self, forward: bool = True) -> None:
+        """Wake every body, its sleep countdown full (a change MuJoCo cannot see: the table switched, a
+        snapshot restored); ``forward``: update the derived quantities now (else the caller does)."""
+        d = self.data
+        asleep = d.tree_asleep >= 0
+        d.tree_asleep[~asleep] = _AWAKE
+        if asleep.any():   # MuJoCo wakes a sleeping tree marked awake (as after a change of its qpos)
+            d.tree_awake[asleep] = 1
+            if forward:
+                mujoco.mj_forward(self.model, d)
 
     def set_object_force(self, force: ArrayLike) -> None:
         """An external force (N, world frame) on the object's centre, held until changed."""
@@ -634,11 +664,13 @@ class MujocoEngine:
         return (self.model, state, self.arm_tau, self.hand_tau20.copy(), self._force.copy())
 
     def restore_state(self, state: tuple[Any, ...]) -> None:
-        """Put back a :meth:`save_state` copy of the same model; time (``steps``) keeps counting forward."""
+        """Put back a :meth:`save_state` copy of the same model, every body awake; time (``steps``) keeps
+        counting forward."""
         model, values, self.arm_tau, tau20, force = state
         if model is not self.model:
             raise ValueError("mujoco: the snapshot belongs to another model (the scene changed since)")
         mujoco.mj_setState(self.model, self.data, values, mujoco.mjtState.mjSTATE_INTEGRATION)
+        self._wake(forward=False)   # every body awake, whatever slept since: the same state from the same copy
         self.hand_tau20, self._force = tau20.copy(), force.copy()
         self._eff20 = None
         mujoco.mj_forward(self.model, self.data)
