@@ -15,12 +15,14 @@ import random
 import signal
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 from grasp_common.arm_model import load_arm
 from grasp_common.hand_model import JOINT_NAMES
+from grasp_common.isolation import PROFILE_VARIABLES, loopback_profile
 from grasp_common.ros import STATE_QOS, ns_to_stamp
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -37,6 +39,8 @@ ABORTED = 6
 #: lags behind the raised node processes (beside two CPU burners: an 8 s motion had ended when it saw it
 #: move, and a 30 s grasp had reached its target before the forged states came). The fault ends them.
 FAULTED_MOTION_S = 120.0
+#: The killed driver's participant lease in the SIGKILL test (s): longer than its restart can take.
+LINGER_S = 300
 HAND_CLOSE = (["index_mcp", "index_pip", "index_dip", "middle_mcp"], [math.radians(v) for v in (50, 40, 40, 45)])
 
 
@@ -348,16 +352,30 @@ def test_zero_torque_is_the_last_command_on_every_exit(ros_context: Any, spin: A
     assert signals == 20
 
 
+def _lingering_env(ros_env: dict[str, str], tmp_path: Path, lease_s: int) -> dict[str, str]:
+    """``ros_env`` with the loopback profile and a participant lease of ``lease_s``: a process killed
+    with it stays matched that long (Fast DDS's default lease is 20 s)."""
+    xml = loopback_profile().read_text()
+    builtin = "<builtin>"
+    assert xml.count(builtin) == 1
+    xml = xml.replace(builtin, f"{builtin}<discovery_config><leaseDuration><sec>{lease_s}</sec></leaseDuration>"
+                               "</discovery_config>")
+    profile = tmp_path / "lingering_participant.xml"
+    profile.write_text(xml)
+    return {**ros_env, **dict.fromkeys(PROFILE_VARIABLES, str(profile))}
+
+
 def test_a_driver_restarted_after_sigkill_commands_before_its_dead_predecessor_times_out(
-        ros_context: Any, spin: Any, node_process: Any) -> None:
-    """SIGKILL leaves the dead driver's DDS participant matched (about 20 s, its participant lease):
-    the backend's arbitration must not count it once its command writer's liveliness lease (0.5 s)
-    ran out, so a driver restarted meanwhile drives the arm again, without waiting for the lease."""
+        ros_context: Any, spin: Any, node_process: Any, ros_env: dict[str, str], tmp_path: Path) -> None:
+    """SIGKILL leaves the dead driver's DDS participant matched until its participant lease ends (20 s by
+    default; 300 s here, so that the window outlasts a slow restart on a loaded machine): the backend's
+    arbitration must not count it once its command writer's liveliness lease (0.5 s) ran out, so a
+    driver restarted meanwhile drives the arm again, without waiting for the participant lease."""
     backend = start_backend(node_process, "realtime")
     obs = Observer(ros_context, backend=True)
     spin(obs)
     loose = [*DRIVER_RATES, "state_timeout:=1.0", "max_saturation_time:=10.0", "path_tolerance:=0.5"]   # see drivers()
-    first = start_driver(node_process, "arm", "wall", loose)
+    first = start_driver(node_process, "arm", "wall", loose, env=_lingering_env(ros_env, tmp_path, LINGER_S))
     assert obs.reach.wait_for_server(timeout_sec=60.0), first.output()[-1500:]
     assert wait_for(lambda: obs.commands_since("arm", 0.0), 60.0)
     assert wait_for(lambda: any(d[1] == 0 for d in obs.diagnostics_since("arm", 0.0)), 60.0), first.output()[-1500:]

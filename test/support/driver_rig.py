@@ -44,8 +44,10 @@ def start_backend(node_process: Any, mode: str, extra: list[str] | None = None) 
     return node_process("sim_backend_node", *ros_args([*MODES[mode][0], "object.present:=false", *(extra or [])]))
 
 
-def start_driver(node_process: Any, which: str, mode: str, extra: list[str] | None = None) -> Any:
-    return node_process(DRIVERS[which][0], *ros_args([*MODES[mode][1], *(extra or [])]))
+def start_driver(node_process: Any, which: str, mode: str, extra: list[str] | None = None,
+                 env: dict[str, str] | None = None) -> Any:
+    """The driver ``which`` as a process (``env``: another environment than the suite's)."""
+    return node_process(DRIVERS[which][0], *ros_args([*MODES[mode][1], *(extra or [])]), env=env)
 
 
 class Observer(Node):
