@@ -283,9 +283,11 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="short runs (about 15 s in all)")
     ap.add_argument("--domain", type=int, default=None, help="ROS domain id (default: a free one)")
-    ap.add_argument("--repeat", type=int, default=5, help="lockstep runs per engine and configuration, alternating "
-                                                          "between the engines; the row gives the median, and the "
-                                                          "engines' verdict needs 5 at least (default 5)")
+    ap.add_argument("--repeat", type=int, default=15, help="lockstep runs per engine and configuration, alternating "
+                                                           "between the engines; the row gives the median, and the "
+                                                           "engines' verdict needs 5 at least (default 15: the engines "
+                                                           "differ by a few per cent, which 5 rounds on a shared "
+                                                           "machine seldom tell apart; about 10 minutes)")
     args = ap.parse_args(argv)
     loopback()
     os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="grasp-roslog-"))
